@@ -44,15 +44,22 @@ inline bool row_span(const Splat2D<T>& s, double reach, const TileRect& r, int64
 
 constexpr int64_t kTilePixels = int64_t(kTileSize) * kTileSize;
 
-// f . g in a fixed order with 8 independent partial sums, so that it vectorises without -ffast-math.
+// Returns f . g and adds w g to y, in one pass over g: the dot product in a fixed order with 8 independent
+// partial sums, so that it vectorises without -ffast-math.
 template <typename T>
-inline T dot(const T* f, const T* g, int64_t count) {
+inline T dot_and_axpy(const T* f, const T* g, T w, T* __restrict y, int64_t count) {
   T part[8] = {T(0), T(0), T(0), T(0), T(0), T(0), T(0), T(0)};
   int64_t c = 0;
   for (; c + 8 <= count; c += 8) {
-    for (int j = 0; j < 8; ++j) part[j] += f[c + j] * g[c + j];
+    for (int j = 0; j < 8; ++j) {
+      part[j] += f[c + j] * g[c + j];
+      y[c + j] += w * g[c + j];
+    }
   }
-  for (; c < count; ++c) part[0] += f[c] * g[c];
+  for (; c < count; ++c) {
+    part[0] += f[c] * g[c];
+    y[c] += w * g[c];
+  }
   return ((part[0] + part[1]) + (part[2] + part[3])) + ((part[4] + part[5]) + (part[6] + part[7]));
 }
 
@@ -67,36 +74,64 @@ inline void row_alphas(const Splat2D<T>& s, int64_t px_first, int py, int64_t co
   }
 }
 
-// Writes one row of a tile, all channels: dst[c * channel_stride + lx] = src[lx * channels + c] (src is the
-// pixel-major accumulator). For float on a 64-byte-aligned map with full 16-pixel rows and C % 4 == 0, 4 x 4
-// register transposes feed non-temporal stores: each channel's row is one cache line, written without first
-// being read (measured 2 to 3x faster than cached stores here, even with a 480 MB last-level cache).
+// Writes `count` values of one output row; a full, 64-byte-aligned float row of a tile (one cache line) goes
+// out as non-temporal stores, written without first being read (measured 2 to 3x faster than cached stores
+// here, even with a 480 MB last-level cache).
 template <typename T>
-inline void store_tile_row(T* dst, int64_t channel_stride, const T* src, int64_t channels, int64_t count) {
+inline void store_row(T* dst, const T* src, int64_t count) {
 #if defined(__SSE2__)
   if constexpr (std::is_same_v<T, float>) {
-    const bool aligned = reinterpret_cast<uintptr_t>(dst) % 64 == 0 && (channel_stride * sizeof(float)) % 64 == 0;
-    if (count == kTileSize && channels % 4 == 0 && aligned) {
-      for (int64_t c = 0; c < channels; c += 4) {
-        for (int i = 0; i < kTileSize; i += 4) {
-          __m128 r0 = _mm_loadu_ps(src + (i + 0) * channels + c);
-          __m128 r1 = _mm_loadu_ps(src + (i + 1) * channels + c);
-          __m128 r2 = _mm_loadu_ps(src + (i + 2) * channels + c);
-          __m128 r3 = _mm_loadu_ps(src + (i + 3) * channels + c);
-          _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
-          _mm_stream_ps(dst + (c + 0) * channel_stride + i, r0);
-          _mm_stream_ps(dst + (c + 1) * channel_stride + i, r1);
-          _mm_stream_ps(dst + (c + 2) * channel_stride + i, r2);
-          _mm_stream_ps(dst + (c + 3) * channel_stride + i, r3);
-        }
-      }
+    if (count == kTileSize && reinterpret_cast<uintptr_t>(dst) % 64 == 0) {
+      for (int i = 0; i < kTileSize; i += 4) _mm_stream_ps(dst + i, _mm_loadu_ps(src + i));
       return;
     }
   }
 #endif
-  for (int64_t c = 0; c < channels; ++c) {
-    T* row = dst + c * channel_stride;
-    for (int64_t i = 0; i < count; ++i) row[i] = src[i * channels + c];
+  std::copy(src, src + count, dst);
+}
+
+// One tile row of the output, all channels: out[c][lx] = sum over the row's weight rows e (compositing order)
+// of features[g_e][c] * w_e[lx]. float: blocks of 4 channels x 16 pixels stay in eight 8-wide registers (GCC
+// vector types: AVX2 + FMA in that build, SSE pairs in the generic one), so each output cache line is written
+// once, straight from the accumulators.
+template <typename T>
+inline void composite_row(const std::vector<int32_t>& entries, const int32_t* entry_gauss, const T* weights,
+                          const T* features, int64_t channels, T* dst, int64_t channel_stride, int64_t count) {
+  int64_t c0 = 0;
+#if defined(__GNUC__)
+  if constexpr (std::is_same_v<T, float>) {
+    using F8 = float __attribute__((vector_size(32)));
+    using F8Unaligned = float __attribute__((vector_size(32), aligned(4)));  // any 4-byte-aligned address
+    constexpr int64_t kBlock = 4;
+    for (; c0 + kBlock <= channels; c0 += kBlock) {
+      F8 acc[2 * kBlock] = {};
+      for (const int32_t e : entries) {
+        const F8Unaligned* w = reinterpret_cast<const F8Unaligned*>(weights + int64_t(e) * kTileSize);
+        const F8 lo = w[0], hi = w[1];
+        const float* f = features + int64_t(entry_gauss[e]) * channels + c0;
+#pragma GCC unroll 4
+        for (int64_t cc = 0; cc < kBlock; ++cc) {
+          acc[2 * cc] += f[cc] * lo;
+          acc[2 * cc + 1] += f[cc] * hi;
+        }
+      }
+      for (int64_t cc = 0; cc < kBlock; ++cc) {
+        float row[kTileSize];
+        *reinterpret_cast<F8Unaligned*>(row) = acc[2 * cc];
+        *reinterpret_cast<F8Unaligned*>(row + 8) = acc[2 * cc + 1];
+        store_row(dst + (c0 + cc) * channel_stride, row, count);
+      }
+    }
+  }
+#endif
+  for (; c0 < channels; ++c0) {
+    T acc[kTileSize] = {};
+    for (const int32_t e : entries) {
+      const T* w = weights + int64_t(e) * kTileSize;
+      const T f = features[int64_t(entry_gauss[e]) * channels + c0];
+      for (int i = 0; i < kTileSize; ++i) acc[i] += f * w[i];
+    }
+    store_row(dst + c0 * channel_stride, acc, count);
   }
 }
 
@@ -159,20 +194,50 @@ void fill_empty_run(int64_t t0, int64_t t1, const Binning<T>& bin, int64_t chann
   }
 }
 
-// Per tile, Gaussians in compositing order outside, the pixels of their support inside: every pixel still sees
-// its Gaussians front to back, exactly as the per-pixel definition, while each Gaussian is loaded once per tile.
+// One Gaussian over one full 16-pixel tile row, front-to-back state in `trans`, `done` and `last` (16 each):
+// the alpha of every pixel in [x0, x1] (0 elsewhere), then the compositing step of the per-pixel definition,
+// written branch-free over the 16 lanes so that it vectorises. Writes the weights alpha T into w (0 where the
+// pixel takes nothing) and returns how many pixels stopped here; *any says whether some pixel took a weight.
+template <typename T>
+inline int64_t composite_step(const Splat2D<T>& s, int64_t px0, int py, int64_t x0, int64_t x1, int32_t depth_rank,
+                              T alpha_min, T alpha_max, T t_min, T* __restrict trans, int32_t* __restrict done,
+                              int32_t* __restrict last, T* __restrict w, bool* any) {
+  T alpha[kTileSize], unused_g[kTileSize], unused_dx[kTileSize], unused_dy[kTileSize];
+  row_alphas(s, px0, py, kTileSize, alpha_min, alpha_max, alpha, unused_g, unused_dx, unused_dy);
+  for (int i = 0; i < kTileSize; ++i) alpha[i] = (i >= x0 && i <= x1) ? alpha[i] : T(0);
+  int32_t stopped = 0, taken = 0;
+  for (int i = 0; i < kTileSize; ++i) {
+    const T a = alpha[i], next = trans[i] * (T(1) - a);
+    const int32_t live = (a != T(0)) & (done[i] == 0);
+    const int32_t stop = live & (next < t_min);  // stops this pixel without adding this Gaussian
+    const int32_t add = live & (stop ^ 1);
+    w[i] = add ? a * trans[i] : T(0);
+    trans[i] = add ? next : trans[i];
+    last[i] = add ? depth_rank : last[i];
+    done[i] |= stop;
+    stopped += stop;
+    taken |= add;
+  }
+  *any = taken != 0;
+  return stopped;
+}
+
+// Per tile, two passes. First the Gaussians in compositing order, each over the rows of its support: every pixel
+// sees its Gaussians front to back, exactly as the per-pixel definition, and each (Gaussian, row) with a
+// non-zero weight alpha T becomes one 16-wide row of the tile's weight matrix. Then, per row, the weight rows
+// times the features give the output (composite_row), so the channel work is a small dense product.
 template <typename T>
 void forward_kernel(const Binning<T>& bin, const T* features, int64_t channels, int64_t batch_size, int64_t height,
                     int64_t width, T alpha_min, T alpha_max, T t_min, T* out, T* final_t, int32_t* n_contrib) {
   // In parallel over tile rows, so that each run of empty tiles is zero-filled in one go.
   const int64_t num_bands = batch_size * (bin.tiles_per_item / bin.tiles_x);
   at::parallel_for(0, num_bands, 1, [&](int64_t lo, int64_t hi) {
-    // Pixel-major accumulator of one tile: a pixel's C channels are contiguous, so the channel loop vectorises.
-    std::vector<T> acc(kTilePixels * channels);
-    T trans[kTilePixels];
-    int32_t last[kTilePixels];
-    bool done[kTilePixels];
-    T row_alpha[kTileSize], row_g[kTileSize], row_dx[kTileSize], row_dy[kTileSize];
+    std::vector<T> weights;              // [E, 16] the tile's weight rows
+    std::vector<int32_t> entry_gauss;    // [E] their Gaussians
+    std::vector<int32_t> row_entries[kTileSize];  // per tile row, its weight rows in compositing order
+    const T zeros[kTileSize] = {};
+    T trans[kTilePixels];  // tile-local state, 16 pixels per row whatever the tile's width
+    int32_t last[kTilePixels], done[kTilePixels];
     for (int64_t band = lo; band < hi; ++band) {
       const int64_t row_first = band * bin.tiles_x, row_end = row_first + bin.tiles_x;
       int64_t empty_from = row_first;
@@ -182,50 +247,45 @@ void forward_kernel(const Binning<T>& bin, const T* features, int64_t channels, 
         empty_from = t + 1;
         const TileRect r = tile_rect(t, bin.tiles_per_item, bin.tiles_x, height, width);
         const int64_t begin = bin.tile_begin[t], end = bin.tile_begin[t + 1];
-        const int64_t pixels = r.tw * r.th;
-        std::fill(acc.begin(), acc.begin() + pixels * channels, T(0));
-        std::fill(trans, trans + pixels, T(1));
-        std::fill(last, last + pixels, 0);
-        std::fill(done, done + pixels, false);
-        int64_t active = pixels;
+        weights.clear();
+        entry_gauss.clear();
+        for (auto& entries : row_entries) entries.clear();
+        std::fill(trans, trans + kTilePixels, T(1));
+        std::fill(last, last + kTilePixels, 0);
+        std::fill(done, done + kTilePixels, 0);
+        int64_t active = r.tw * r.th;
         for (int64_t pos = begin; pos < end && active > 0; ++pos) {
           const int32_t g = bin.inst_gauss[pos];
           const Splat2D<T>& s = bin.splats[g];
           const LocalRect<T> lr(s, r);
           const double reach = bin.reach[g];
-          const T* f = features + int64_t(g) * channels;
           for (int64_t ly = lr.y0; ly <= lr.y1; ++ly) {
             int64_t x0 = lr.x0, x1 = lr.x1;
             if (!row_span(s, reach, r, ly, &x0, &x1)) continue;
-            const int64_t count = x1 - x0 + 1;
-            row_alphas(s, r.px0 + x0, static_cast<int>(r.py0 + ly), count, alpha_min, alpha_max, row_alpha,
-                       row_g, row_dx, row_dy);
-            for (int64_t i = 0; i < count; ++i) {
-              const int64_t p = ly * r.tw + x0 + i;
-              const T alpha = row_alpha[i];
-              if (alpha == T(0) || done[p]) continue;
-              const T next = trans[p] * (T(1) - alpha);
-              if (next < t_min) {  // stop this pixel without adding this Gaussian
-                done[p] = true;
-                --active;
-                continue;
-              }
-              const T w = alpha * trans[p];
-              T* a = acc.data() + p * channels;
-              for (int64_t c = 0; c < channels; ++c) a[c] += w * f[c];
-              trans[p] = next;
-              last[p] = static_cast<int32_t>(pos - begin + 1);
+            const int64_t entry = static_cast<int64_t>(entry_gauss.size());
+            weights.resize((entry + 1) * kTileSize);
+            const int64_t p = ly * kTileSize;
+            bool any = false;
+            active -= composite_step(s, r.px0, static_cast<int>(r.py0 + ly), x0, x1,
+                                     static_cast<int32_t>(pos - begin + 1), alpha_min, alpha_max, t_min, trans + p,
+                                     done + p, last + p, weights.data() + entry * kTileSize, &any);
+            if (any) {
+              entry_gauss.push_back(g);
+              row_entries[ly].push_back(static_cast<int32_t>(entry));
             }
           }
         }
         for (int64_t ly = 0; ly < r.th; ++ly) {
           const int64_t pix = (r.b * height + r.py0 + ly) * width + r.px0;
-          std::copy(trans + ly * r.tw, trans + (ly + 1) * r.tw, final_t + pix);
-          std::copy(last + ly * r.tw, last + (ly + 1) * r.tw, n_contrib + pix);
-        }
-        for (int64_t ly = 0; ly < r.th; ++ly) {  // transpose the tile into [B, C, H, W]
-          store_tile_row<T>(out + (r.b * channels * height + r.py0 + ly) * width + r.px0, height * width,
-                            acc.data() + ly * r.tw * channels, channels, r.tw);
+          std::copy(trans + ly * kTileSize, trans + ly * kTileSize + r.tw, final_t + pix);
+          std::copy(last + ly * kTileSize, last + ly * kTileSize + r.tw, n_contrib + pix);
+          T* dst = out + (r.b * channels * height + r.py0 + ly) * width + r.px0;
+          if (row_entries[ly].empty()) {
+            for (int64_t c = 0; c < channels; ++c) store_row(dst + c * height * width, zeros, r.tw);
+          } else {
+            composite_row(row_entries[ly], entry_gauss.data(), weights.data(), features, channels, dst,
+                          height * width, r.tw);
+          }
         }
       }
       if (row_end > empty_from) {
@@ -296,9 +356,7 @@ void backward_kernel(const Binning<T>& bin, const T* grad_out, const T* cov2d, c
             if (alpha == T(0) || k >= last[p]) continue;
             trans[p] = trans[p] / (T(1) - alpha);
             const T w = alpha * trans[p];
-            const T* gp = grad_tile.data() + p * channels;
-            for (int64_t c = 0; c < channels; ++c) sf[c] += w * gp[c];
-            const T fg = dot(f, gp, channels);
+            const T fg = dot_and_axpy(f, grad_tile.data() + p * channels, w, sf, channels);  // also sf += w dL/dout
             const T dalpha = trans[p] * fg - after[p] / (T(1) - alpha);
             after[p] += fg * w;
             splat::alpha_backward(s, row_g[i], row_dx[i], row_dy[i], alpha_max, dalpha, geo);
