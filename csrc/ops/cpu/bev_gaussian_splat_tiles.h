@@ -142,9 +142,11 @@ inline void load_tile_row(const T* src, int64_t channel_stride, T* dst, int64_t 
 #if defined(__SSE2__)
   if constexpr (std::is_same_v<T, float>) {
     if (channels % 4 == 0) {
-      int64_t i = 0;
-      for (; i + 4 <= count; i += 4) {
-        for (int64_t c = 0; c < channels; c += 4) {
+      const int64_t full = count / 4 * 4;
+      // Channels outside, pixels inside: the same pixel of every channel plane often maps to one L1 set (a
+      // plane of 320 x 320 floats is a multiple of 4 kB), so each plane's line is used up before moving on.
+      for (int64_t c = 0; c < channels; c += 4) {
+        for (int64_t i = 0; i < full; i += 4) {
           __m128 r0 = _mm_loadu_ps(src + (c + 0) * channel_stride + i);
           __m128 r1 = _mm_loadu_ps(src + (c + 1) * channel_stride + i);
           __m128 r2 = _mm_loadu_ps(src + (c + 2) * channel_stride + i);
@@ -156,7 +158,7 @@ inline void load_tile_row(const T* src, int64_t channel_stride, T* dst, int64_t 
           _mm_storeu_ps(dst + (i + 3) * channels + c, r3);
         }
       }
-      for (; i < count; ++i) {
+      for (int64_t i = full; i < count; ++i) {
         for (int64_t c = 0; c < channels; ++c) dst[i * channels + c] = src[c * channel_stride + i];
       }
       return;
