@@ -10,11 +10,11 @@ BEV_SHAPE = (10, 16)
 BACKENDS = ["cpu", "torch"]
 
 
-def random_gaussians(n, channels, batch_size, seed, dtype=torch.float64, items=None):
+def random_gaussians(n, channels, batch_size, seed, dtype=torch.float64, items=None, bev_range=BEV_RANGE):
     """Gaussians over and around the map (some partly or wholly outside), moderate sizes, random order."""
     gen = torch.Generator().manual_seed(seed)
-    lo = torch.tensor([BEV_RANGE[0] - 0.6, BEV_RANGE[1] - 0.6, -1.0])
-    hi = torch.tensor([BEV_RANGE[2] + 0.6, BEV_RANGE[3] + 0.6, 1.0])
+    lo = torch.tensor([bev_range[0] - 0.6, bev_range[1] - 0.6, -1.0])
+    hi = torch.tensor([bev_range[2] + 0.6, bev_range[3] + 0.6, 1.0])
     means = lo + (hi - lo) * torch.rand(n, 3, generator=gen, dtype=torch.float64)
     scales = 0.08 + 0.4 * torch.rand(n, 3, generator=gen, dtype=torch.float64)
     rotations = torch.randn(n, 4, generator=gen, dtype=torch.float64)
@@ -25,9 +25,9 @@ def random_gaussians(n, channels, batch_size, seed, dtype=torch.float64, items=N
     return [t.to(dtype) for t in (means, scales, rotations, opacities, features)] + [batch_idx]
 
 
-def oracle_of(tensors, batch_size, **kwargs):
+def oracle_of(tensors, batch_size, bev_range=BEV_RANGE, bev_shape=BEV_SHAPE, **kwargs):
     *floats, batch_idx = tensors
-    return oracle_splat(*[t.double() for t in floats], batch_idx, batch_size, BEV_RANGE, BEV_SHAPE, **kwargs)
+    return oracle_splat(*[t.double() for t in floats], batch_idx, batch_size, bev_range, bev_shape, **kwargs)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -41,6 +41,18 @@ def test_forward_matches_oracle_float32(backend, channels):
     assert expected.abs().amax() > 0.5 and (expected[0] != 0).float().mean() > 0.3  # a non-trivial case
     torch.testing.assert_close(out.double(), expected, rtol=1e-5, atol=1e-5)
     assert torch.count_nonzero(out[1]) == 0
+
+
+@pytest.mark.parametrize("channels", [5, 64])
+def test_forward_matches_oracle_float32_on_partial_tiles(channels):
+    # 21 x 37 pixels: 2 x 3 tiles, the last tile row 5 pixels tall and the last tile column 5 wide, and map
+    # rows that are not 64-byte aligned, so the kernel's partial-row stores and its channel tail (C % 4) run.
+    bev_range, bev_shape = (-4.625, -2.625, 4.625, 2.625), (21, 37)  # 0.25 m pixels
+    tensors = random_gaussians(60, channels, 2, seed=7, dtype=torch.float32, bev_range=bev_range)
+    out = bev_gaussian_splat(*tensors, 2, bev_range, bev_shape, backend="cpu")
+    expected = oracle_of(tensors, 2, bev_range, bev_shape)
+    assert (expected[:, :, :, 32:] != 0).float().mean() > 0.3 and (expected[:, :, 16:] != 0).float().mean() > 0.3
+    torch.testing.assert_close(out.double(), expected, rtol=1e-5, atol=1e-5)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
