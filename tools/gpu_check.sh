@@ -30,8 +30,8 @@ else
   echo "pytest or hypothesis not importable: tests skipped"
 fi
 
-# ==== [encoder]: PGE and radius_neighbors timings go here (encoder engineer).
-# ==== [model]: whole-model FPS against the pillar baseline goes here (detector / tools engineers).
+# PGE is timed here too: the stage pass prints the encoder (PGE / PillarFeatureNet) and splat / scatter stages
+# of both models on the GPU, beside the whole model's frames per second and their ratio.
 section "model: PGE and the whole model vs the pillar baseline, CUDA, batch 1, fp32 (tools/benchmark.py)"
 # 40 synthetic VoD frames at 5-scan density; the paper's VoD configs with random weights (speed does not
 # depend on training, except through the number of boxes reaching NMS); 200 timed frames after 10 warm-up.
