@@ -1,24 +1,27 @@
 """Times the KITTI-style evaluator on a VoD-val-sized synthetic set, beside the VoD devkit.
 
-    python tools/benchmark_eval.py [--frames 1296] [--devkit-python /work/devkit_venv/bin/python] [--json OUT]
+    python tools/benchmark_eval.py [--frames 1296] [--devkit-python PYTHON | --no-devkit] [--json OUT]
 
-The devkit (vod-tudelft 1.0.3, which needs numba) runs in its own interpreter on the same files;
-its first call includes numba's compilation, so the warm time is the best of the later calls. Our
-'vod' protocol runs with vod_devkit_1_0_3=True, and the table reports the largest AP difference.
+The devkit (vod-tudelft 1.0.3, which needs numba) runs in its own interpreter on the same files: by
+default the one `bash tools/setup_devkit_env.sh` creates in this checkout (`.devkit-venv`, or
+`$RGD3D_VOD_DEVKIT_PYTHON`), when it exists. Its first call includes numba's compilation, so the warm
+time is the best of the later calls. Our 'vod' protocol runs with vod_devkit_1_0_3=True, and the
+table reports the largest AP difference.
 """
 import argparse
 import json
 import os
 import platform
-import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from mmengine.logging import print_log
 
-from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval, write_kitti_result  # noqa: E402
-from rgd3d_plugin.evaluation.devkit import run_vod_devkit  # noqa: E402
-from rgd3d_plugin.evaluation.synthetic import make_synthetic_annos  # noqa: E402
+from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval, write_kitti_result
+from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
+from rgd3d_plugin.testing.vod_devkit import DEVKIT_SETUP_SCRIPT, find_devkit_python, run_vod_devkit
+
+REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _machine() -> str:
@@ -52,9 +55,20 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="timed runs each (best is reported)")
     parser.add_argument("--devkit-python", default=None,
-                        help="interpreter of a separate env with vod-tudelft 1.0.3 and numba")
+                        help="interpreter of a separate env with vod-tudelft 1.0.3 and numba "
+                             "(default: this checkout's .devkit-venv, when it exists)")
+    parser.add_argument("--no-devkit", action="store_true", help="time our evaluator only")
     parser.add_argument("--json", default=None, help="write the figures to this JSON file")
     args = parser.parse_args()
+    if args.no_devkit and args.devkit_python:
+        parser.error("--no-devkit and --devkit-python exclude each other")
+    if not args.no_devkit and args.devkit_python is None:
+        default = find_devkit_python(REPO_ROOT)
+        if os.path.isfile(default):
+            args.devkit_python = default
+        else:
+            print_log(f"no VoD devkit at {default} (create it with `bash {DEVKIT_SETUP_SCRIPT}`): "
+                      "timing our evaluator only", logger="current")
 
     gt, dt = make_synthetic_annos(args.frames, args.objects, args.false_positives, args.seed)
     out = dict(machine=_machine(), frames=args.frames,

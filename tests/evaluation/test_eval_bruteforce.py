@@ -6,7 +6,7 @@ import pytest
 from eval_reference import ap_r11, ap_r40, ap_sum41, iou_tables, kitti_flags, precisions, tj4d_flags, vod_flags
 
 from rgd3d_plugin.evaluation import kitti_eval
-from rgd3d_plugin.evaluation.synthetic import make_synthetic_annos
+from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
 
 
 def _dense_frames(seed, frames=6):

@@ -1,21 +1,20 @@
 """The 'vod' protocol with vod_devkit_1_0_3=True equals the VoD devkit (vod-tudelft 1.0.3) exactly.
 
 The devkit runs in its own environment (it needs numba and installs a top-level `tests` package):
-    python3 -m venv /work/devkit_venv && /work/devkit_venv/bin/pip install numba numpy scipy vod-tudelft==1.0.3
-Set RGD3D_VOD_DEVKIT_PYTHON to use another interpreter. All cases run in one devkit process.
+    bash tools/setup_devkit_env.sh      # creates .devkit-venv once
+Set RGD3D_VOD_DEVKIT_PYTHON to use another interpreter. The tests skip without the devkit, unless
+RGD3D_REQUIRE_VOD_DEVKIT=1 (CI sets it): then they fail. All cases run in one devkit process.
 """
 import math
-import os
 import pathlib
 
 import numpy as np
 import pytest
 
 from rgd3d_plugin.evaluation import evaluate_kitti_folders, write_kitti_result
-from rgd3d_plugin.evaluation.devkit import run_vod_devkit
-from rgd3d_plugin.evaluation.synthetic import make_synthetic_annos
+from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
+from rgd3d_plugin.testing.vod_devkit import run_vod_devkit
 
-DEVKIT_PYTHON = os.environ.get("RGD3D_VOD_DEVKIT_PYTHON", "/work/devkit_venv/bin/python")
 KEYS = [f"{c}_{m}" for c in ("Car", "Pedestrian", "Cyclist") for m in ("3d", "bev")]
 
 
@@ -74,9 +73,7 @@ def _small_other_class_case():
 
 
 @pytest.fixture(scope="module")
-def cases(tmp_path_factory):
-    if not os.path.isfile(DEVKIT_PYTHON):
-        pytest.skip(f"VoD devkit environment not found at {DEVKIT_PYTHON} (see this file's docstring)")
+def cases(tmp_path_factory, vod_devkit_python):
     root = tmp_path_factory.mktemp("devkit")
     named = {f"random_{seed}": make_synthetic_annos(15, seed=seed) for seed in (0, 1)}
     named["dense_fp"] = make_synthetic_annos(8, objects_per_frame=30, fp_per_frame=20, seed=5)
@@ -85,7 +82,7 @@ def cases(tmp_path_factory):
     named["nan_precision"] = _nan_case()
     named["empty_results"] = (named["random_0"][0], [{k: v[:0] for k, v in d.items()} for d in named["random_0"][1]])
     dirs = {name: _write(root / name, gt, dt) for name, (gt, dt) in named.items()}
-    runs = run_vod_devkit(DEVKIT_PYTHON, list(dirs.values()))
+    runs = run_vod_devkit(vod_devkit_python, list(dirs.values()))
     return {name: (d, run["result"]) for (name, d), run in zip(dirs.items(), runs)}
 
 

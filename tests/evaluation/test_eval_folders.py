@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval, write_kitti_result
-from rgd3d_plugin.evaluation.synthetic import make_synthetic_annos
+from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 

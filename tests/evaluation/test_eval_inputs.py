@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from rgd3d_plugin.evaluation import kitti_eval
-from rgd3d_plugin.evaluation.synthetic import make_synthetic_annos
+from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
 
 
 @pytest.fixture()

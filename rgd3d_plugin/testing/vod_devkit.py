@@ -1,14 +1,19 @@
-"""Runs the View-of-Delft devkit (vod-tudelft, installed in a separate Python) on KITTI folders.
+"""Runs the View-of-Delft devkit (vod-tudelft 1.0.3, installed in a separate Python) on KITTI folders.
 
-Used by the tests and tools/benchmark_eval.py to check the 'vod' protocol against the devkit; the
-devkit is never imported here (it needs numba and installs a top-level `tests` package, so it must
-live in its own environment, e.g. /work/devkit_venv).
+Used by the tests and the evaluator's benchmark to check the 'vod' protocol against the devkit. The
+devkit is never imported here: it needs numba and installs a top-level `tests` package, so it lives in
+an environment of its own, which `tools/setup_devkit_env.sh` creates as `.devkit-venv` in a checkout.
 """
 import json
 import os
+import pathlib
 import subprocess
 import tempfile
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Sequence, Tuple, Union
+
+DEVKIT_PYTHON_ENV = "RGD3D_VOD_DEVKIT_PYTHON"  # names the devkit's interpreter, overriding the default
+DEVKIT_REQUIRED_ENV = "RGD3D_REQUIRE_VOD_DEVKIT"  # "1": the devkit tests fail, instead of skipping, without it
+DEVKIT_SETUP_SCRIPT = "tools/setup_devkit_env.sh"
 
 # Runs inside the devkit's interpreter: evaluates each folder pair `repeats` times (the very first
 # call includes numba's JIT), keeping the devkit's stdout chatter out of the JSON.
@@ -32,6 +37,19 @@ with open(out, "w") as f:
 """
 
 
+def find_devkit_python(repo_root: Union[str, pathlib.Path]) -> str:
+    """The devkit's interpreter: `$RGD3D_VOD_DEVKIT_PYTHON` if set, else `<repo_root>/.devkit-venv/bin/python`.
+
+    Args:
+        repo_root: the source checkout whose `.devkit-venv` the set-up script created (the caller's
+            own checkout: installed code does not know where one is).
+
+    Returns:
+        The path, which may not exist (the caller decides whether that is a skip or an error).
+    """
+    return os.environ.get(DEVKIT_PYTHON_ENV) or str(pathlib.Path(repo_root) / ".devkit-venv" / "bin" / "python")
+
+
 def run_vod_devkit(python: str, folders: Sequence[Tuple[str, str]], repeats: int = 1,
                    timeout: float = 1800.0) -> List[Dict]:
     """Evaluates with the devkit's `Evaluation(...).evaluate(current_class=[0, 1, 2], score_thresh=-1)`.
@@ -53,7 +71,8 @@ def run_vod_devkit(python: str, folders: Sequence[Tuple[str, str]], repeats: int
         RuntimeError: the devkit failed (its stderr is included).
     """
     if not os.path.isfile(python):
-        raise FileNotFoundError(f"devkit python not found: {python}")
+        raise FileNotFoundError(f"devkit python not found: {python} (create it with `bash {DEVKIT_SETUP_SCRIPT}` "
+                                f"or set {DEVKIT_PYTHON_ENV})")
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "devkit.json")
         dirs = [os.path.abspath(d) for pair in folders for d in pair]

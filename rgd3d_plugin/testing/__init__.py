@@ -1,0 +1,6 @@
+"""Test fixtures that ship with the package: used by the tests and the evaluator's benchmark, not by the product.
+
+- `synthetic_annos.make_synthetic_annos`: random VoD-like KITTI ground truth and detections.
+- `vod_devkit.run_vod_devkit`: runs the View-of-Delft devkit, installed in an environment of its own
+  (`tools/setup_devkit_env.sh`), on KITTI folders.
+"""
