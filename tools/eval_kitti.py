@@ -10,29 +10,9 @@ JSON behind.
 import argparse
 import json
 import os
-import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from rgd3d_plugin.evaluation import evaluate_kitti_folders  # noqa: E402
-
-
-def _rows(result: dict):
-    """(title, {key: AP}) groups of the protocol's flat or nested output."""
-    if all(isinstance(v, dict) for v in result.values()):
-        return list(result.items())
-    return [("", result)]
-
-
-def format_table(result: dict) -> str:
-    """One line per key, AP in percent with 2 decimals, grouped by region where there are regions."""
-    lines = []
-    for title, row in _rows(result):
-        if title:
-            lines.append(f"[{title}]")
-        width = max(len(k) for k in row)
-        lines += [f"  {k:<{width}}  {v:7.2f}" for k, v in row.items()]
-    return "\n".join(lines)
+from rgd3d_plugin.evaluation import evaluate_kitti_folders
+from rgd3d_plugin.evaluation.metrics_table import format_metric_tables
 
 
 def _read_ids(path: str):
@@ -60,7 +40,7 @@ def main(argv=None) -> dict:
     frame_ids = _read_ids(args.frame_ids) if args.frame_ids else None
     result = evaluate_kitti_folders(args.gt_label_dir, args.result_dir, args.protocol, frame_ids,
                                     args.classes, **options)
-    print(format_table(result))
+    print(format_metric_tables(result, prefix=args.protocol))
     if args.json:
         tmp = f"{args.json}.tmp{os.getpid()}"
         with open(tmp, "w") as f:

@@ -20,7 +20,7 @@ from mmengine.dist import is_main_process
 from mmengine.logging import print_log
 
 from rgd3d_plugin.engine import RGD3DRunner
-from rgd3d_plugin.engine.metrics_table import format_metric_tables
+from rgd3d_plugin.evaluation.metrics_table import format_metric_tables
 from rgd3d_plugin.registry import RUNNERS
 
 

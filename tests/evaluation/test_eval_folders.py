@@ -112,9 +112,11 @@ def test_cli_prints_a_table_and_writes_json(folders, tmp_path, capsys, monkeypat
     result = tool.main(["--protocol", "vod", str(gt_dir), str(dt_dir), "--json", str(out), "--vod-devkit-1-0-3"])
     assert result == kitti_eval(gt, dt, protocol="vod", vod_devkit_1_0_3=True)
     assert json.loads(out.read_text()) == result
-    printed = capsys.readouterr().out
-    assert "[entire_area]" in printed and "[roi]" in printed
-    assert f"{result['roi']['Car_3d']:7.2f}" in printed
+    printed = capsys.readouterr().out.splitlines()
+    assert "vod/entire_area" in printed and "vod/roi" in printed  # the one table formatter's layout
+    roi = printed[printed.index("vod/roi"):]
+    car = next(line for line in roi if line.split()[0] == "Car")
+    assert car.split()[1:] == [f"{result['roi']['Car_3d']:.2f}", f"{result['roi']['Car_bev']:.2f}"]
     ids = tmp_path / "val.txt"
     ids.write_text("00000\n00001\n")
     flat = tool.main(["--protocol", "tj4d", str(gt_dir), str(dt_dir), "--frame-ids", str(ids)])

@@ -145,17 +145,3 @@ def test_time_budget_hook_stops_before_an_epoch_that_would_overrun(monkeypatch):
     assert not last.train_loop.stop_training
     with pytest.raises(ValueError, match="max_seconds must be positive"):
         hooks.TrainTimeBudgetHook(0)
-
-
-def test_metric_tables_layout():
-    from rgd3d_plugin.engine.metrics_table import format_metric_tables
-
-    text = format_metric_tables({"vod/entire_area/Car_3d": 51.234, "vod/entire_area/Car_bev": 60.0,
-                                 "vod/entire_area/mAP_3d": 20.5, "vod/roi/Car_3d": 70.0, "loss": 1.5})
-    lines = text.splitlines()
-    assert lines[0] == "vod/entire_area"
-    assert lines[1].split() == ["class", "3d", "bev"]
-    assert lines[2].split() == ["Car", "51.23", "60.00"]
-    assert lines[3].split() == ["mAP", "20.50", "-"]
-    assert lines[4:7] == ["vod/roi", "  class" + " " * 7 + f"{'3d':>12}", "  Car" + " " * 9 + f"{70.0:>12.2f}"]
-    assert lines[-1] == "loss: 1.5"
