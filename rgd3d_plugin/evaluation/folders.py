@@ -64,7 +64,7 @@ def evaluate_kitti_folders(gt_label_dir: str, result_dir: str, protocol: str = "
         protocol: 'vod', 'tj4d' or 'kitti'.
         frame_ids: frames to evaluate; default: every `*.txt` in `result_dir` (as the VoD devkit).
         classes: classes to evaluate (default: the protocol's).
-        **protocol_options: e.g. `vod_devkit_1_0_3=True`.
+        **protocol_options: `vod_devkit_1_0_3` ('vod') or `tj4d_overall_map` ('tj4d'); see `kitti_eval`.
 
     Returns:
         The `kitti_eval` dict.
@@ -72,7 +72,7 @@ def evaluate_kitti_folders(gt_label_dir: str, result_dir: str, protocol: str = "
     Raises:
         FileNotFoundError: a folder, or a frame's label or result file, is missing (named).
         ValueError: a malformed line (file and line named), an empty frame list, an unknown
-            protocol, option or class.
+            protocol, option, option value or class.
     """
     get_protocol(protocol, **protocol_options).check_classes(classes)  # fail before reading any file
     for folder, what in ((gt_label_dir, "ground-truth label"), (result_dir, "result")):

@@ -22,16 +22,20 @@ def kitti_eval(gt_annos: Sequence[Dict], dt_annos: Sequence[Dict], classes: Opti
             left out) plus `score [M]`.
         classes: class names to evaluate (default: the protocol's).
         protocol: 'vod', 'tj4d' or 'kitti' (see protocols.py).
-        **protocol_options: e.g. `vod_devkit_1_0_3=True` for 'vod'.
+        **protocol_options: 'vod': `vod_devkit_1_0_3` (default False: the devkit repository's
+            semantics; True: the 1.0.3 release, as the paper). 'tj4d': `tj4d_overall_map`, 'authors'
+            (default: Car and Truck strict, Pedestrian and Cyclist loose, as the paper) or 'official'
+            (Car and Pedestrian loose, Cyclist and Truck strict, as TJ4DRadSet's script).
 
     Returns:
         AP in percent. 'vod': `{'entire_area': {...}, 'roi': {...}}`, each with `<Class>_3d`,
         `<Class>_bev`, `mAP_3d`, `mAP_bev`. 'tj4d': `<Class>_<3d|bev>_<easy|moderate|hard>_<strict|loose>`
-        and `mAP_<3d|bev>_<level>`. 'kitti': `<Class>_<3d|bev>_<level>` and `mAP_<3d|bev>_<level>`.
+        and `mAP_<3d|bev>_<level>` (the overall mAP of `tj4d_overall_map`). 'kitti':
+        `<Class>_<3d|bev>_<level>` and `mAP_<3d|bev>_<level>`.
 
     Raises:
         ValueError / TypeError: malformed annotations (the message names the frame and field),
-            unknown protocol, option or class.
+            unknown protocol, option, option value or class.
     """
     proto = get_protocol(protocol, **protocol_options)
     classes = proto.check_classes(classes)

@@ -11,6 +11,7 @@ from rgd3d_plugin.structures.boxes import radar_boxes_to_kitti_annos
 
 from .folders import write_kitti_result
 from .kitti_eval import kitti_eval
+from .protocols import get_protocol
 
 
 def _item(obj: Any, key: str, where: str):
@@ -35,7 +36,7 @@ class KittiStyleMetric(BaseMetric):
         pcd_limit_range: [xmin, ymin, zmin, xmax, ymax, zmax] radar-frame range; predictions whose
             bottom centre is not strictly inside are dropped (the authors use post_center_range).
         result_dir: if set, one KITTI result file per frame is written there (`<sample_idx>.txt`).
-        protocol_options: passed to `kitti_eval` (e.g. `vod_devkit_1_0_3`).
+        protocol_options: passed to `kitti_eval` (`vod_devkit_1_0_3`, `tj4d_overall_map`).
         collect_device, prefix, collect_dir: see mmengine's BaseMetric.
     """
 
@@ -49,6 +50,7 @@ class KittiStyleMetric(BaseMetric):
         self.pcd_limit_range = [float(v) for v in pcd_limit_range]
         self.result_dir = result_dir
         self.protocol_options = dict(protocol_options or {})
+        get_protocol(protocol, **self.protocol_options)  # a bad option fails here, not after a whole test run
 
     def _classes(self) -> List[str]:
         if not self.dataset_meta or "classes" not in self.dataset_meta:

@@ -1,16 +1,18 @@
 """The evaluation protocols: which objects count, at which overlaps, with which AP rule, and the keys.
 
-- 'vod': the View-of-Delft devkit (spec section 7.2): 11-point AP; Car 0.5, Pedestrian and
+- 'vod': the View-of-Delft devkit (ref §25, §26): 11-point AP; Car 0.5, Pedestrian and
   Cyclist 0.25 (BEV and 3D); one difficulty with the 40-pixel rule; regions 'entire_area' and
   'roi' (camera x in [-4, 4], z <= 25). Detections are tested in the devkit's order: height first,
   then the corridor, then the class, so a small or out-of-corridor detection of any class is an
   ignored detection. `vod_devkit_1_0_3=True` adds the PyPI 1.0.3 release's +0.01 rad to the
   rotation of the boxes in the overlaps' first argument; its `eval_class` passes the detections
-  there (the spec's "GT" names the parameter, which receives the detections).
-- 'tj4d': the authors' TJ4DRadSet evaluation (spec 7.3): levels by the camera-frame distance of
+  there (the parameter is named for the ground truth, but receives the detections).
+- 'tj4d': the authors' TJ4DRadSet evaluation (ref §27): levels by the camera-frame distance of
   the box bottom centre, cumulative (easy <= 50 m, moderate <= 70 m, hard all); strict 0.5 and
   loose 0.25 for every class; AP = sum of the 41 samples / 40; no height, occlusion or truncation
-  rule; the overall mAP takes Car and Truck strict, Pedestrian and Cyclist loose.
+  rule. The overall mAP takes Car and Truck strict, Pedestrian and Cyclist loose (the authors'
+  rule, ref §28); `tj4d_overall_map='official'` takes Car and Pedestrian loose, Cyclist and Truck
+  strict, as TJ4DRadSet's official script does.
 - 'kitti': the KITTI benchmark: easy/moderate/hard by 2D height (40, 25, 25 px), occlusion
   (0, 1, 2) and truncation (0.15, 0.3, 0.5); Car, Van, Truck 0.7, others 0.5; 40-point AP.
 
@@ -48,6 +50,7 @@ class Protocol:
         ap: the AP rule on the 41 interpolated precisions.
         default_classes: classes evaluated when none are given.
         dt_rotation_offset: added to detections' rotation_y before the overlaps.
+        options: names of the keyword arguments of the constructor.
     """
     name: str
     levels: Tuple[str, ...]
@@ -55,6 +58,7 @@ class Protocol:
     ap: Callable[[np.ndarray], float]
     default_classes: Tuple[str, ...]
     dt_rotation_offset = 0.0
+    options: Tuple[str, ...] = ()
 
     def check_classes(self, classes) -> List[str]:
         """The classes to evaluate: given ones checked against the protocol's table."""
@@ -89,12 +93,13 @@ class VoDProtocol(Protocol):
     overlaps = {"Car": (("", 0.5),), "Pedestrian": (("", 0.25),), "Cyclist": (("", 0.25),)}
     ap = staticmethod(ap_r11)
     default_classes = ("Car", "Pedestrian", "Cyclist")
-    # the VoD devkit's constants (spec 7.2)
+    options = ("vod_devkit_1_0_3",)
+    # the VoD devkit's constants (ref §25)
     min_height, max_occlusion = 40.0, 4
     corridor_x, corridor_max_z = (-4.0, 4.0), 25.0
 
     def __init__(self, vod_devkit_1_0_3: bool = False):
-        # spec 7.2: vod-tudelft 1.0.3 (used for the paper's VoD numbers) adds 0.01 rad before overlaps
+        # ref §26: vod-tudelft 1.0.3 (used for the paper's VoD numbers) adds 0.01 rad before overlaps
         self.dt_rotation_offset = 0.01 if vod_devkit_1_0_3 else 0.0
 
     def _outside(self, loc: np.ndarray) -> np.ndarray:
@@ -130,8 +135,20 @@ class TJ4DProtocol(Protocol):
     overlaps = {c: (("strict", 0.5), ("loose", 0.25)) for c in ("Car", "Pedestrian", "Cyclist", "Truck")}
     ap = staticmethod(ap_sum41)
     default_classes = ("Car", "Pedestrian", "Cyclist", "Truck")
-    # spec 7.3: the overall mAP's overlap per class
-    headline = {"Car": "strict", "Pedestrian": "loose", "Cyclist": "loose", "Truck": "strict"}
+    options = ("tj4d_overall_map",)
+    # ref §28: the overlap tag each overall-mAP rule averages per class. The official script picks its
+    # columns by position in its class list (the first two loose, the next two strict); these are the
+    # classes at those positions in the dataset's order.
+    overall_map_tags = {
+        "authors": {"Car": "strict", "Pedestrian": "loose", "Cyclist": "loose", "Truck": "strict"},
+        "official": {"Car": "loose", "Pedestrian": "loose", "Cyclist": "strict", "Truck": "strict"},
+    }
+
+    def __init__(self, tj4d_overall_map: str = "authors"):
+        if not isinstance(tj4d_overall_map, str) or tj4d_overall_map not in self.overall_map_tags:
+            raise ValueError(f"tj4d_overall_map must be one of {sorted(self.overall_map_tags)}, "
+                             f"got {tj4d_overall_map!r}")
+        self.headline = self.overall_map_tags[tj4d_overall_map]
 
     @staticmethod
     def range_level(location: np.ndarray) -> np.ndarray:
@@ -194,12 +211,13 @@ def get_protocol(name: str, **options) -> Protocol:
     """Builds a protocol by name; options are the protocol's keyword arguments.
 
     Raises:
-        ValueError: unknown protocol or option.
+        ValueError: unknown protocol, an option the protocol does not take, or a bad option value.
     """
     if name not in _PROTOCOLS:
         raise ValueError(f"protocol must be one of {sorted(_PROTOCOLS)}, got '{name}'")
-    try:
-        return _PROTOCOLS[name](**options)
-    except TypeError:
-        raise ValueError(f"protocol '{name}' takes no options {sorted(options)}"
-                         + (" (it takes vod_devkit_1_0_3)" if name == "vod" else "")) from None
+    cls = _PROTOCOLS[name]
+    unknown = sorted(set(options) - set(cls.options))
+    if unknown:
+        takes = f"it takes {', '.join(cls.options)}" if cls.options else "it takes none"
+        raise ValueError(f"protocol '{name}' takes no options {unknown} ({takes})")
+    return cls(**options)

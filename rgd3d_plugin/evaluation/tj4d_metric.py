@@ -18,14 +18,19 @@ class TJ4DMetric(KittiStyleMetric):
     `save_best='tj4d/mAP_3d_moderate'`.
 
     Args:
-        pcd_limit_range: radar-frame range for the KITTI conversion (default: spec 5.5's TJ4D range).
+        pcd_limit_range: radar-frame range for the KITTI conversion (default: the authors' TJ4D
+            post_center_range, ref §24).
+        tj4d_overall_map: the classes' overlaps in `mAP_*`: 'authors' (Car and Truck strict, Pedestrian
+            and Cyclist loose: comparable with the paper) or 'official' (Car and Pedestrian loose, Cyclist
+            and Truck strict: comparable with papers scored by TJ4DRadSet's script); ref §28.
         result_dir: write `<sample_idx>.txt` KITTI result files there.
         collect_device, prefix, collect_dir: see mmengine's BaseMetric.
     """
 
     default_prefix = "tj4d"
 
-    def __init__(self, pcd_limit_range: Sequence[float] = TJ4D_PCD_LIMIT_RANGE, result_dir: Optional[str] = None,
-                 collect_device: str = "cpu", prefix: Optional[str] = None,
+    def __init__(self, pcd_limit_range: Sequence[float] = TJ4D_PCD_LIMIT_RANGE, tj4d_overall_map: str = "authors",
+                 result_dir: Optional[str] = None, collect_device: str = "cpu", prefix: Optional[str] = None,
                  collect_dir: Optional[str] = None) -> None:
-        super().__init__("tj4d", pcd_limit_range, result_dir, None, collect_device, prefix, collect_dir)
+        super().__init__("tj4d", pcd_limit_range, result_dir, dict(tj4d_overall_map=tj4d_overall_map),
+                         collect_device, prefix, collect_dir)
