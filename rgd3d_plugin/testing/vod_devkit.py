@@ -1,4 +1,4 @@
-"""Runs the View-of-Delft devkit (vod-tudelft 1.0.3, installed in a separate Python) on KITTI folders.
+"""Runs the View-of-Delft devkit (vod-tudelft 1.0.3, installed in a separate Python) on KITTI folders or boxes.
 
 Used by the tests and the evaluator's benchmark to check the 'vod' protocol against the devkit. The
 devkit is never imported here: it needs numba and installs a top-level `tests` package, so it lives in
@@ -11,13 +11,15 @@ import subprocess
 import tempfile
 from typing import Dict, List, Sequence, Tuple, Union
 
+import numpy as np
+
 DEVKIT_PYTHON_ENV = "RGD3D_VOD_DEVKIT_PYTHON"  # names the devkit's interpreter, overriding the default
 DEVKIT_REQUIRED_ENV = "RGD3D_REQUIRE_VOD_DEVKIT"  # "1": the devkit tests fail, instead of skipping, without it
 DEVKIT_SETUP_SCRIPT = "tools/setup_devkit_env.sh"
 
 # Runs inside the devkit's interpreter: evaluates each folder pair `repeats` times (the very first
 # call includes numba's JIT), keeping the devkit's stdout chatter out of the JSON.
-_SCRIPT = r"""
+_EVALUATE_SCRIPT = r"""
 import contextlib, io, json, sys, time
 from vod.evaluation.evaluate import Evaluation
 out, repeats, dirs = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
@@ -34,6 +36,16 @@ for gt_dir, result_dir in zip(dirs[0::2], dirs[1::2]):
     runs.append(dict(times=times, result=result))
 with open(out, "w") as f:
     json.dump(runs, f)
+"""
+
+# Runs inside the devkit's interpreter: its float32 rotated BEV IoU (the KITTI kernel, CPU port).
+_BEV_IOU_SCRIPT = r"""
+import json, sys
+import numpy as np
+from vod.evaluation.rotate_iou_cpu import rotate_iou_eval
+out, a, b = sys.argv[1], np.array(json.loads(sys.argv[2])), np.array(json.loads(sys.argv[3]))
+with open(out, "w") as f:
+    json.dump(np.asarray(rotate_iou_eval(a, b, -1), dtype=np.float64).tolist(), f)
 """
 
 
@@ -70,14 +82,38 @@ def run_vod_devkit(python: str, folders: Sequence[Tuple[str, str]], repeats: int
         FileNotFoundError: `python` does not exist.
         RuntimeError: the devkit failed (its stderr is included).
     """
+    dirs = [os.path.abspath(d) for pair in folders for d in pair]
+    return _run_in_devkit(python, _EVALUATE_SCRIPT, [str(repeats)] + dirs, timeout)
+
+
+def devkit_bev_iou(python: str, boxes_a: np.ndarray, boxes_b: np.ndarray, timeout: float = 600.0) -> np.ndarray:
+    """The devkit's own rotated BEV IoU (`rotate_iou_eval`, float32), for comparison with our exact one.
+
+    Args:
+        python: the devkit environment's interpreter.
+        boxes_a: [N, 5] (x, z, l, w, ry) camera-frame BEV boxes, as the devkit passes them.
+        boxes_b: [K, 5] the same.
+        timeout: seconds.
+
+    Returns:
+        [N, K] float64 (values computed in float32).
+
+    Raises:
+        FileNotFoundError, RuntimeError: as `run_vod_devkit`.
+    """
+    args = [json.dumps(np.asarray(b, dtype=np.float64).reshape(-1, 5).tolist()) for b in (boxes_a, boxes_b)]
+    return np.array(_run_in_devkit(python, _BEV_IOU_SCRIPT, args, timeout), dtype=np.float64)
+
+
+def _run_in_devkit(python: str, script: str, args: List[str], timeout: float):
+    """Runs `script OUT *args` in the devkit's interpreter (from a scratch folder) and returns OUT's JSON."""
     if not os.path.isfile(python):
         raise FileNotFoundError(f"devkit python not found: {python} (create it with `bash {DEVKIT_SETUP_SCRIPT}` "
                                 f"or set {DEVKIT_PYTHON_ENV})")
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "devkit.json")
-        dirs = [os.path.abspath(d) for pair in folders for d in pair]
-        proc = subprocess.run([python, "-c", _SCRIPT, out, str(repeats)] + dirs,
-                              capture_output=True, text=True, timeout=timeout, cwd=tmp)
+        proc = subprocess.run([python, "-c", script, out] + args, capture_output=True, text=True, timeout=timeout,
+                              cwd=tmp)
         if proc.returncode != 0:
             raise RuntimeError(f"the VoD devkit failed ({python}):\n{proc.stderr[-3000:]}")
         with open(out) as f:
