@@ -29,7 +29,7 @@ def _numpy(x) -> np.ndarray:
 
 
 class KittiStyleMetric(BaseMetric):
-    """Base metric: converts each frame's predictions (spec 7.1) and evaluates with a protocol.
+    """Base metric: converts each frame's predictions (ref §24) and evaluates with a protocol.
 
     Args:
         protocol: the `kitti_eval` protocol.

@@ -5,7 +5,7 @@ from rgd3d_plugin.registry import METRICS
 
 from .kitti_metric import KittiStyleMetric
 
-# spec 5.5 / 7.1: the authors' TJ4D post_center_range, used as pcd_limit_range in the KITTI conversion
+# ref §24: the authors' TJ4D post_center_range, used as pcd_limit_range in the KITTI conversion
 TJ4D_PCD_LIMIT_RANGE = (-5.0, -45.0, -7.0, 75.0, 45.0, 5.0)
 
 
