@@ -36,3 +36,36 @@ VISBACKENDS = _child("vis_backend", root.VISBACKENDS)
 LOG_PROCESSORS = _child("log_processor", root.LOG_PROCESSORS)
 INFERENCERS = _child("inferencer", root.INFERENCERS)
 FUNCTIONS = _child("function", root.FUNCTIONS)
+
+
+# Scopes whose names in a config mean "the component this plugin re-implements": mmdet3d's configs name
+# mmdet's losses `mmdet.GaussianFocalLoss`, and a part of ours must be ours whatever is installed.
+_REIMPLEMENTED_SCOPES = ("mmdet", "mmdet3d")
+
+
+def build_nested(registry: Registry, cfg: dict):
+    """Builds a part of one of this plugin's components in the plugin's scope.
+
+    mmengine builds a config under the current default scope, so inside an mmdet3d Runner a nested
+    `dict(type='SeparateHead')` would otherwise be mmdet3d's. Here a type without a scope, or with the scope
+    `mmdet` / `mmdet3d` naming a type this plugin registers, is looked up in this plugin's registry; another
+    explicit scope (`other_pkg.Type`) and an explicit `_scope_` are honoured as written.
+
+    Args:
+        registry: one of this module's registries (MODELS, TASK_UTILS, ...).
+        cfg: the part's config (a dict with `type`).
+
+    Returns:
+        The built object.
+    """
+    if not isinstance(cfg, dict) or "type" not in cfg:
+        raise TypeError(f"a {registry.name} config must be a dict with a 'type', got {cfg!r}")
+    cfg = dict(cfg)
+    obj_type = cfg["type"]
+    if isinstance(obj_type, str) and "." in obj_type:
+        scope, name = obj_type.split(".", 1)
+        registry.import_from_location()
+        if scope in _REIMPLEMENTED_SCOPES and name in registry.module_dict:
+            cfg["type"] = name
+    cfg.setdefault("_scope_", _SCOPE)
+    return registry.build(cfg)

@@ -102,9 +102,9 @@ def build_pairs(dims, pcr, shape, z_size):
 def stage_times(pge, splat, points, reps):
     """Where PGE's time goes (one frame): neighbour search, LFA (incl. the search), GFA, attributes, splat, and
     the floor both pipelines share: zero-filling the [1, 64, H, W] output."""
-    from rgd3d_plugin.models.encoders import _frames
+    from rgd3d_plugin.models.encoders import frames as frame_layout
     from rgd3d_plugin.ops import radius_neighbors
-    frames = _frames.from_list([points], pge.in_channels)
+    frames = frame_layout.from_list([points], pge.in_channels)
     xyz, batch = points[:, :3].contiguous(), frames.batch_idx
     lfa, gfa = pge.lfa(xyz, points, batch), pge.gfa(points, frames)
     gaussians = pge([points])

@@ -1,4 +1,5 @@
-"""Exact overlaps of rotated boxes in the KITTI camera frame, vectorised over box pairs (numpy).
+"""Exact overlaps of rotated boxes, vectorised over box pairs: numpy in the KITTI camera frame (the
+evaluator), and torch for radar-frame BEV boxes (rotated NMS, on the tensors' device).
 
 Bird's-eye-view boxes are `(x, z, l, w, ry)`: the centre in the camera's ground plane (x right,
 z forward), the length along the heading and the width across it, and the rotation about the
@@ -8,11 +9,17 @@ camera's y axis, so the heading points along (cos ry, -sin ry) in (x, z). 3D box
 
 The intersection of two rectangles is found by clipping one with the four half-planes of the other
 (Sutherland-Hodgman) for all pairs at once, and its area by the shoelace formula. Both are exact up
-to floating-point rounding; no numba, no GPU.
+to floating-point rounding; no numba, no compiled kernel. Radar BEV boxes (x, y, dx, dy, yaw) are the
+same rectangles as camera-style (x, y, dx, dy, -yaw): the heading (cos yaw, sin yaw) = (cos ry, -sin ry).
 """
 from typing import Tuple
 
 import numpy as np
+import torch
+
+# Box pairs clipped at once by `radar_bev_iou` (bounds its working memory to some tens of MB).
+_PAIRS_PER_CHUNK = 1 << 17
+
 
 def _check(boxes, name: str, width: int) -> np.ndarray:
     b = np.asarray(boxes, dtype=np.float64)
@@ -35,16 +42,57 @@ def bev_corners(boxes: np.ndarray) -> np.ndarray:
     Returns:
         [N, 4, 2] corners (x, z).
     """
-    b = _check(boxes, "boxes", 5)
-    half = 0.5 * b[:, None, 2:4] * np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=np.float64)
-    c, s = np.cos(b[:, 4]), np.sin(b[:, 4])
+    return _corners(_check(boxes, "boxes", 5))
+
+
+# The polygon clipping below runs on numpy arrays (the evaluator) and on torch tensors (rotated NMS, on
+# their device, with no host sync); these few primitives are the only places the two differ.
+def _xp(x):
+    return torch if isinstance(x, torch.Tensor) else np
+
+
+def _arange(n: int, like):
+    return torch.arange(n, device=like.device) if isinstance(like, torch.Tensor) else np.arange(n)
+
+
+def _take_along(x, index, axis: int):
+    return torch.take_along_dim(x, index, axis) if isinstance(x, torch.Tensor) else np.take_along_axis(x, index, axis)
+
+
+def _zeros_like_shape(like, shape):
+    if isinstance(like, torch.Tensor):
+        return torch.zeros(shape, dtype=like.dtype, device=like.device)
+    return np.zeros(shape, dtype=like.dtype)
+
+
+def _expand(index, shape):
+    return index.expand(shape) if isinstance(index, torch.Tensor) else np.broadcast_to(index, shape)
+
+
+def _put_along(out, index, values, axis: int) -> None:
+    """out[..., index, ...] = values along `axis`, in place; `index` has `values`' shape, without repeats."""
+    if isinstance(out, torch.Tensor):
+        out.scatter_(axis, index, values)
+    else:
+        np.put_along_axis(out, index, values, axis)
+
+
+def _corners(b):
+    signs = [[1, 1], [-1, 1], [-1, -1], [1, -1]]
+    if isinstance(b, torch.Tensor):
+        signs = torch.tensor(signs, dtype=b.dtype, device=b.device)
+    else:
+        signs = np.array(signs, dtype=np.float64)
+    xp = _xp(b)
+    half = 0.5 * b[:, None, 2:4] * signs
+    c, s = xp.cos(b[:, 4]), xp.sin(b[:, 4])
     # local (along, across) -> (x, z): along = (c, -s), across = (s, c); a proper rotation keeps CCW
     x = half[..., 0] * c[:, None] + half[..., 1] * s[:, None]
     z = -half[..., 0] * s[:, None] + half[..., 1] * c[:, None]
-    return np.stack([x + b[:, None, 0], z + b[:, None, 1]], axis=-1)
+    return xp.stack([x + b[:, None, 0], z + b[:, None, 1]], -1)
 
 
-def _clip_half_plane(poly: np.ndarray, count: np.ndarray, a: np.ndarray, b: np.ndarray):
+def _clip_half_plane(poly, count, a, b):
     """One Sutherland-Hodgman step: keeps the part of each polygon left of the line a -> b.
 
     Args:
@@ -55,36 +103,57 @@ def _clip_half_plane(poly: np.ndarray, count: np.ndarray, a: np.ndarray, b: np.n
     Returns:
         (poly [K, V + 1, 2], count [K]).
     """
+    xp = _xp(poly)
     k, v = poly.shape[:2]
-    idx = np.arange(v)
+    idx = _arange(v, poly)
     valid = idx[None, :] < count[:, None]
-    nxt_idx = np.where(idx[None, :] + 1 < count[:, None], idx[None, :] + 1, 0)
+    nxt_idx = xp.where(idx[None, :] + 1 < count[:, None], idx[None, :] + 1, 0)
     edge = b - a
     dist = edge[:, None, 0] * (poly[..., 1] - a[:, None, 1]) - edge[:, None, 1] * (poly[..., 0] - a[:, None, 0])
-    dist_nxt = np.take_along_axis(dist, nxt_idx, axis=1)
-    nxt = np.take_along_axis(poly, nxt_idx[..., None], axis=1)
+    dist_nxt = _take_along(dist, nxt_idx, 1)
+    nxt = _take_along(poly, nxt_idx[..., None], 1)
     inside, inside_nxt = dist >= 0, dist_nxt >= 0
     keep = valid & inside
     cross = valid & (inside != inside_nxt)
     # dist and dist_nxt have opposite signs where `cross`, so the denominator is never zero there
-    t = np.where(cross, dist / np.where(cross, dist - dist_nxt, 1.0), 0.0)
+    t = xp.where(cross, dist / xp.where(cross, dist - dist_nxt, 1.0), 0.0)
     hit = poly + t[..., None] * (nxt - poly)
-    emitted = keep.astype(np.int64) + cross
-    start = np.cumsum(emitted, axis=1) - emitted
-    out = np.zeros((k, v + 1, 2))
-    rows = np.broadcast_to(np.arange(k)[:, None], (k, v))
-    out[rows[keep], start[keep]] = poly[keep]
-    out[rows[cross], (start + keep)[cross]] = hit[cross]
-    return out, emitted.sum(axis=1)
+    emitted = (keep + 0) + cross  # bool -> int on both backends
+    start = xp.cumsum(emitted, 1) - emitted
+    # Vertex i writes its kept copy to slot start and its crossing to start + keep; what it does not emit
+    # goes to a spare slot of its own (v + 1 + i, 2v + 1 + i), so no slot is written twice.
+    spare = idx[None, :] + (v + 1)
+    slot_keep = xp.where(keep, start, spare)
+    slot_cross = xp.where(cross, start + keep, spare + v)
+    out = _zeros_like_shape(poly, (k, 3 * v + 1, 2))
+    _put_along(out, _expand(slot_keep[..., None], (k, v, 2)), poly, 1)
+    _put_along(out, _expand(slot_cross[..., None], (k, v, 2)), hit, 1)
+    return out[:, :v + 1], emitted.sum(1)
 
 
-def _polygon_area(poly: np.ndarray, count: np.ndarray) -> np.ndarray:
+def _polygon_area(poly, count):
+    xp = _xp(poly)
     v = poly.shape[1]
-    idx = np.arange(v)
-    nxt_idx = np.where(idx[None, :] + 1 < count[:, None], idx[None, :] + 1, 0)
-    nxt = np.take_along_axis(poly, nxt_idx[..., None], axis=1)
+    idx = _arange(v, poly)
+    nxt_idx = xp.where(idx[None, :] + 1 < count[:, None], idx[None, :] + 1, 0)
+    nxt = _take_along(poly, nxt_idx[..., None], 1)
     cross = poly[..., 0] * nxt[..., 1] - poly[..., 1] * nxt[..., 0]
-    return 0.5 * np.abs(np.where(idx[None, :] < count[:, None], cross, 0.0).sum(axis=1))
+    return 0.5 * xp.abs(xp.where(idx[None, :] < count[:, None], cross, 0.0).sum(1))
+
+
+def _intersection(a, b):
+    """Intersection areas of the unchecked BEV box pairs (a[i], b[i]), [K, 5] each, numpy or torch."""
+    # work relative to b's centre: keeps the shoelace sum well conditioned far from the origin
+    shift = b[:, None, :2]
+    poly = _corners(a) - shift
+    clip = _corners(b) - shift
+    if isinstance(a, torch.Tensor):
+        count = torch.full((a.shape[0],), 4, dtype=torch.long, device=a.device)
+    else:
+        count = np.full(len(a), 4, dtype=np.int64)
+    for i in range(4):  # each clip can add one vertex: at most 8
+        poly, count = _clip_half_plane(poly, count, clip[:, i], clip[:, (i + 1) % 4])
+    return _polygon_area(poly, count)
 
 
 def bev_intersection_aligned(boxes_a, boxes_b) -> np.ndarray:
@@ -101,19 +170,12 @@ def bev_intersection_aligned(boxes_a, boxes_b) -> np.ndarray:
     b = _check(boxes_b, "boxes_b", 5)
     if len(a) != len(b):
         raise ValueError(f"boxes_a and boxes_b must have the same length, got {len(a)} and {len(b)}")
-    # work relative to b's centre: keeps the shoelace sum well conditioned far from the origin
-    shift = b[:, None, :2]
-    poly = bev_corners(a) - shift
-    clip = bev_corners(b) - shift
-    count = np.full(len(a), 4, dtype=np.int64)
-    for i in range(4):  # each clip can add one vertex: at most 8
-
-        poly, count = _clip_half_plane(poly, count, clip[:, i], clip[:, (i + 1) % 4])
-    return _polygon_area(poly, count)
+    return _intersection(a, b)
 
 
-def _ratio(inter: np.ndarray, union: np.ndarray) -> np.ndarray:
-    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+def _ratio(inter, union):
+    xp = _xp(inter)
+    return xp.where(union > 0, inter / xp.where(union > 0, union, 1.0), 0.0)
 
 
 def bev_iou_aligned(boxes_a, boxes_b) -> np.ndarray:
@@ -198,3 +260,29 @@ def camera_iou_3d(boxes_a, boxes_b) -> np.ndarray:
         [N, M] float64.
     """
     return _all_pairs(camera_iou_3d_aligned, boxes_a, boxes_b, 7)
+
+
+def radar_bev_iou(boxes_a: torch.Tensor, boxes_b: torch.Tensor) -> torch.Tensor:
+    """Exact BEV IoU of every pair of radar-frame boxes, batched, on the tensors' device (no host sync).
+
+    Args:
+        boxes_a: [B, K, 5] (x, y, dx, dy, yaw) with dx along the heading, yaw from +x towards +y.
+        boxes_b: [B, M, 5].
+
+    Returns:
+        [B, K, M] IoU; 0 where a union is empty.
+    """
+    if not isinstance(boxes_a, torch.Tensor) or not isinstance(boxes_b, torch.Tensor):
+        raise TypeError("radar_bev_iou takes torch tensors")
+    if boxes_a.dim() != 3 or boxes_b.dim() != 3 or boxes_a.shape[-1] != 5 or boxes_b.shape[-1] != 5 \
+            or boxes_a.shape[0] != boxes_b.shape[0]:
+        raise ValueError(f"boxes_a and boxes_b must have shapes [B, K, 5] and [B, M, 5], got "
+                         f"{tuple(boxes_a.shape)} and {tuple(boxes_b.shape)}")
+    b, k, m = boxes_a.shape[0], boxes_a.shape[1], boxes_b.shape[1]
+    flip = boxes_a.new_tensor([1.0, 1.0, 1.0, 1.0, -1.0])  # radar yaw -> camera-style ry
+    pairs_a = (boxes_a * flip)[:, :, None, :].expand(b, k, m, 5).reshape(-1, 5)
+    pairs_b = (boxes_b * flip)[:, None, :, :].expand(b, k, m, 5).reshape(-1, 5)
+    inter = torch.cat([_intersection(pairs_a[i:i + _PAIRS_PER_CHUNK], pairs_b[i:i + _PAIRS_PER_CHUNK])
+                       for i in range(0, pairs_a.shape[0], _PAIRS_PER_CHUNK)] or [pairs_a.new_zeros(0)])
+    union = pairs_a[:, 2] * pairs_a[:, 3] + pairs_b[:, 2] * pairs_b[:, 3] - inter
+    return _ratio(inter, union).view(b, k, m)

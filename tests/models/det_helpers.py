@@ -65,7 +65,7 @@ def tiny_model_cfg(in_channels=4, loss_gaussian=True, bgl_xy_in_cells=False, aut
             common_heads=dict(reg=(2, 2), height=(1, 2), dim=(3, 2), rot=(2, 2)), share_conv_channel=8,
             bbox_coder=dict(type="CenterPointBBoxCoder", pc_range=PC_RANGE[:2], out_size_factor=2,
                             voxel_size=VOXEL[:2], post_center_range=[-1, -6, -5, 11, 6, 4], max_num=50,
-                            score_threshold=0.1),
+                            score_threshold=0.1, code_size=7),
             separate_head=dict(type="SeparateHead", init_bias=-2.19, final_kernel=3, head_conv=8),
             loss_gaussian=dict(type="BoxGaussianLoss", a=[3.0, 1.0, 1.0]) if loss_gaussian else None,
             bgl_xy_in_cells=bgl_xy_in_cells),

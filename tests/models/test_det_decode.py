@@ -5,7 +5,7 @@ import numpy as np
 import torch
 
 from rgd3d_plugin.models.heads.bbox_coder import CenterPointBBoxCoder
-from rgd3d_plugin.models.heads.circle_nms import circle_nms
+from rgd3d_plugin.models.heads.nms import circle_nms
 
 
 def circle_nms_reference(centers, scores, thresh, post_max_size):
@@ -74,7 +74,7 @@ def test_decode_matches_loop():
     reg = rng.uniform(size=(b, 2, h, w))
     coder = CenterPointBBoxCoder(pc_range=[0.0, -1.0], out_size_factor=2, voxel_size=[0.16, 0.16],
                                  post_center_range=[0.3, -1.0, -0.5, 1.8, 1.0, 5.0], max_num=30,
-                                 score_threshold=0.3)
+                                 score_threshold=0.3, code_size=7)
     t = lambda a: torch.from_numpy(a)  # noqa: E731
     got = coder.decode(t(heat), t(rot[:, :1]), t(rot[:, 1:]), t(hei), t(dim), t(reg))
     ref = decode_reference(heat, rot, hei, dim, reg, coder)

@@ -181,9 +181,10 @@ def test_bad_inputs_name_the_argument():
     with pytest.raises(ValueError, match="data_samples must hold one Det3DDataSample per frame"):
         model(**batch([torch.zeros(3, 4)], []), mode="loss")
     bad = make_sample([], [])
-    bad.gt_instances_3d.bboxes_3d = torch.zeros(1, 9)
+    bad.gt_instances_3d.bboxes_3d = torch.zeros(1, 8)
     bad.gt_instances_3d.labels_3d = torch.zeros(1, dtype=torch.long)
-    with pytest.raises(ValueError, match=r"batch_gt_instances_3d\[0\].bboxes_3d must be a Tensor \[M, 7\]"):
+    with pytest.raises(ValueError, match=r"batch_gt_instances_3d\[0\].bboxes_3d must be a Tensor \(or a box object\) "
+                                         r"\[M, 7\] or \[M, 9\], got torch.Size\(\[1, 8\]\)"):
         model(**batch([torch.rand(3, 4)], [bad]), mode="loss")
     with pytest.raises(ValueError, match="pts_bev_proj must be dict"):
         MODELS.build(dict(tiny_model_cfg(), pts_bev_proj=dict(in_channels=3)))

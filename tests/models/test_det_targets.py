@@ -21,17 +21,19 @@ def radius_reference(h, w, overlap):
 
 
 def targets_reference(boxes_per_frame, labels_per_frame, class_ids, cfg):
+    """mmdet3d's get_targets_single, one object at a time: the task's boxes class by class, slot = rank."""
     w_map, h_map = cfg["feature_size"]
     cell = cfg["voxel_size"][0] * cfg["out_size_factor"]
     b = len(boxes_per_frame)
+    width = max((len(bx) for boxes in boxes_per_frame for bx in boxes), default=7)
     heat = np.zeros((b, len(class_ids), h_map, w_map))
-    anno = np.zeros((b, cfg["max_objs"], 8))
+    anno = np.zeros((b, cfg["max_objs"], 8 if width == 7 else 10))
     ind = np.zeros((b, cfg["max_objs"]), dtype=np.int64)
     mask = np.zeros((b, cfg["max_objs"]), dtype=bool)
     for fi, (boxes, labels) in enumerate(zip(boxes_per_frame, labels_per_frame)):
-        task_boxes = [(bx, class_ids.index(lab)) for bx, lab in zip(boxes, labels) if lab in class_ids]
+        task_boxes = [(bx, cls) for cls, cid in enumerate(class_ids) for bx, lab in zip(boxes, labels) if lab == cid]
         for k, (bx, cls) in enumerate(task_boxes[:cfg["max_objs"]]):
-            x, y, z, dx, dy, dz, yaw = [float(v) for v in bx]
+            x, y, z, dx, dy, dz, yaw = [float(v) for v in bx[:7]]
             width, length = dx / cell, dy / cell
             if not (width > 0 and length > 0):
                 continue
@@ -49,17 +51,17 @@ def targets_reference(boxes_per_frame, labels_per_frame, class_ids, cfg):
             ind[fi, k] = iy * w_map + ix
             mask[fi, k] = True
             anno[fi, k] = [cx - ix, cy - iy, z + dz / 2, math.log(dx), math.log(dy), math.log(dz),
-                           math.sin(yaw), math.cos(yaw)]
+                           math.sin(yaw), math.cos(yaw), *[float(v) for v in bx[7:]]]
     return heat, anno, ind, mask
 
 
-def random_frame(rng, n):
+def random_frame(rng, n, velocity=False):
     x = rng.uniform(-0.5, 8.5, n)
     y = rng.uniform(-3.5, 3.5, n)
     z = rng.uniform(-2, 0, n)
     dims = rng.uniform(0.3, 4.5, (n, 3))
     yaw = rng.uniform(-math.pi, math.pi, n)
-    boxes = np.column_stack([x, y, z, dims, yaw])
+    boxes = np.column_stack([x, y, z, dims, yaw] + ([rng.normal(0, 3, (n, 2))] if velocity else []))
     return torch.from_numpy(boxes).float(), torch.from_numpy(rng.integers(0, 3, n))
 
 
@@ -71,10 +73,11 @@ def test_gaussian_radius_matches_reference():
         assert got[i].item() == pytest.approx(radius_reference(h[i].item(), w[i].item(), 0.1), rel=1e-12)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_targets_match_loop_reference(seed):
+@pytest.mark.parametrize("seed, velocity", [(0, False), (1, False), (2, False), (3, True)])
+def test_targets_match_loop_reference(seed, velocity):
     rng = np.random.default_rng(seed)
-    frames = [random_frame(rng, n) for n in (9, 0, 4)]  # an empty frame in the middle; > max_objs in one
+    # An empty frame in the middle; > max_objs in one, so the class-by-class order decides who gets a slot.
+    frames = [random_frame(rng, n, velocity) for n in (9, 0, 4)]
     boxes = [f[0] for f in frames]
     labels = [f[1] for f in frames]
     task_ids = [[0], [1, 2]]
@@ -86,7 +89,7 @@ def test_targets_match_loop_reference(seed):
         np.testing.assert_array_equal(tgt.mask.numpy(), mask)
         np.testing.assert_array_equal(tgt.ind.numpy()[mask], ind[mask])
         np.testing.assert_allclose(tgt.anno_box.numpy()[mask], anno[mask], rtol=1e-5, atol=1e-5)
-        assert tgt.heatmap.shape == (3, len(ids), 20, 24)
+        assert tgt.heatmap.shape == (3, len(ids), 20, 24) and tgt.anno_box.shape[-1] == (10 if velocity else 8)
 
 
 def test_overlapping_objects_max_compose_and_peaks_are_one():
@@ -95,3 +98,16 @@ def test_overlapping_objects_max_compose_and_peaks_are_one():
     assert int(tgt.heatmap.eq(1).sum()) == 2
     assert tgt.mask.sum() == 2 and tgt.ind[0, 0] != tgt.ind[0, 1]
     assert tgt.heatmap.max() == 1.0
+
+
+def test_slots_are_filled_class_by_class():
+    """mmdet3d orders a task's boxes by class first: a Cyclist listed before a Pedestrian still comes after it."""
+    cyclist = [2.0, 0.0, -1.0, 1.8, 0.6, 1.7, 0.0]
+    pedestrian = [5.0, 1.0, -1.0, 0.6, 0.6, 1.7, 0.0]
+    boxes = torch.tensor([cyclist, pedestrian, cyclist[:1] + [-1.0] + cyclist[2:]])
+    tgt = centerpoint_targets([boxes], [torch.tensor([2, 1, 2])], [[1, 2]], **dict(CFG, max_objs=2))[0]
+    # slot 0: the Pedestrian (class 1); slot 1: the first Cyclist; the second Cyclist gets no slot.
+    assert tgt.labels.tolist() == [[1, 2]] and tgt.mask.tolist() == [[True, True]]
+    cell = lambda x, y: int((y + 3.2) / 0.32) * 24 + int(x / 0.32)  # noqa: E731
+    assert tgt.ind.tolist() == [[cell(5.0, 1.0), cell(2.0, 0.0)]]
+    assert int(tgt.heatmap[0, 1].eq(1).sum()) == 1  # only the Cyclist that got a slot is drawn

@@ -4,7 +4,7 @@ import math
 import pytest
 import torch
 
-from rgd3d_plugin.models.encoders import _frames
+from rgd3d_plugin.models.encoders import frames as frame_layout
 from rgd3d_plugin.models.encoders.global_aggregation import GlobalFeatureAggregation
 from encoder_helpers import random_frames
 
@@ -49,7 +49,7 @@ def gfa_frame_oracle(f, gfa, heads=1, scale=1.0, residual="normed", out_proj=Fal
 def test_gfa_batched_equals_per_frame_oracle(options, sizes):
     frames = random_frames(sizes, dtype=torch.float64)
     gfa = GlobalFeatureAggregation(7, 16, **options).double()
-    got = gfa(torch.cat(frames), _frames.from_list(frames, 7))
+    got = gfa(torch.cat(frames), frame_layout.from_list(frames, 7))
     kwargs = dict(heads=options.get("num_heads", 1), scale=options.get("qk_scale", 1.0),
                   residual=options.get("residual", "normed"), out_proj=options.get("out_proj", False))
     want = torch.cat([gfa_frame_oracle(f, gfa, **kwargs) for f in frames if len(f)])
@@ -59,9 +59,9 @@ def test_gfa_batched_equals_per_frame_oracle(options, sizes):
 def test_gfa_frames_never_attend_across():
     frames = random_frames([20, 12, 9], seed=1)
     gfa = GlobalFeatureAggregation(7, 16)
-    base = gfa(torch.cat(frames), _frames.from_list(frames, 7))
+    base = gfa(torch.cat(frames), frame_layout.from_list(frames, 7))
     changed = [frames[0], random_frames([25], seed=7)[0], frames[2]]  # frame 1 replaced, and longer
-    out = gfa(torch.cat(changed), _frames.from_list(changed, 7))
+    out = gfa(torch.cat(changed), frame_layout.from_list(changed, 7))
     torch.testing.assert_close(out[:20], base[:20], rtol=1e-6, atol=1e-6)
     torch.testing.assert_close(out[45:], base[32:], rtol=1e-6, atol=1e-6)
 
@@ -72,14 +72,14 @@ def test_gfa_packed_unsorted_equals_list():
     packed = torch.cat(frames)
     batch = torch.repeat_interleave(torch.arange(3), torch.tensor([10, 5, 8]))
     perm = torch.randperm(23, generator=torch.Generator().manual_seed(0))
-    want = gfa(packed, _frames.from_list(frames, 7))
-    got = gfa(packed[perm], _frames.from_packed(packed[perm], batch[perm], 3, 7))
+    want = gfa(packed, frame_layout.from_list(frames, 7))
+    got = gfa(packed[perm], frame_layout.from_packed(packed[perm], batch[perm], 3, 7))
     torch.testing.assert_close(got, want[perm], rtol=1e-6, atol=1e-6)
 
 
 def test_gfa_empty_batch_and_bad_options():
     gfa = GlobalFeatureAggregation(7, 8)
-    out = gfa(torch.zeros(0, 7), _frames.from_list([torch.zeros(0, 7), torch.zeros(0, 7)], 7))
+    out = gfa(torch.zeros(0, 7), frame_layout.from_list([torch.zeros(0, 7), torch.zeros(0, 7)], 7))
     assert out.shape == (0, 8)
     with pytest.raises(ValueError, match="num_heads = 3 must divide out_channels = 8"):
         GlobalFeatureAggregation(7, 8, num_heads=3)
@@ -93,11 +93,11 @@ def test_gfa_memory_is_linear_in_points():
     import subprocess
     import sys
     code = ("import torch\n"
-            "from rgd3d_plugin.models.encoders import _frames\n"
+            "from rgd3d_plugin.models.encoders import frames as frame_layout\n"
             "from rgd3d_plugin.models.encoders.global_aggregation import GlobalFeatureAggregation\n"
             "gfa = GlobalFeatureAggregation(7, 64)\n"
             "pts = [torch.randn(10000, 7), torch.randn(3000, 7)]\n"
-            "frames = _frames.from_list(pts, 7)\n"
+            "frames = frame_layout.from_list(pts, 7)\n"
             "def rss(field):\n"
             "    return next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith(field)) / 1024\n"
             "open('/proc/self/clear_refs', 'w').write('5')\n"

@@ -3,17 +3,21 @@
 The same class with PillarFeatureNet + PointPillarsScatter in the encoder slots is the CenterPoint-Pillar
 baseline.
 """
-from typing import Dict, List, Optional, Union
+from typing import Dict, List, Mapping, Optional, Union
 
 import torch
 from mmengine.model import BaseModel
 from torch import nn
 
-from rgd3d_plugin.registry import MODELS
+from rgd3d_plugin.models.layers import require_default
+from rgd3d_plugin.registry import MODELS, build_nested
+
+# mmdet3d's MVXTwoStageDetector parts that this single-modality detector does not have: accepted as None.
+_ABSENT_PARTS = ("pts_fusion_layer", "img_backbone", "img_neck", "img_rpn_head", "img_roi_head")
 
 
 def build_bev_projection(cfg: Optional[dict]) -> Optional[nn.Conv2d]:
-    """`dict(in_channels, out_channels)` -> Conv2d 1x1 with bias (spec 4, `pts_bev_proj`), or None."""
+    """`dict(in_channels, out_channels)` -> Conv2d 1x1 with bias (ref §13, `pts_bev_proj`), or None."""
     if cfg is None:
         return None
     cfg = dict(cfg)
@@ -35,33 +39,60 @@ class RadarGaussianDet3D(BaseModel):
         pts_neck: SECONDFPN (its first output is used).
         pts_bev_proj: dict(in_channels, out_channels) of the 1x1 projection, or None.
         pts_bbox_head: CenterHead.
-        train_cfg, test_cfg: dicts with a `pts` entry handed to the head.
+        train_cfg, test_cfg: dicts with a `pts` entry handed to the head (mmdet3d's layout).
         data_preprocessor: Det3DDataPreprocessor config.
-        authors_init: reproduce the authors' no-op `init_weights` (spec 5.6): no heatmap prior bias and no
+        authors_init: reproduce the authors' no-op `init_weights` (ref §20): no heatmap prior bias and no
             Kaiming initialisers; only what modules initialise at construction.
         init_cfg: mmengine init config.
+        pts_fusion_layer, img_backbone, img_neck, img_rpn_head, img_roi_head: mmdet3d's
+            MVXTwoStageDetector parts; only None (no camera branch).
+
+    Every part is built in this plugin's scope (see `rgd3d_plugin.registry.build_nested`), so the detector
+    built from an mmdet3d config, inside mmdet3d's default scope, is made of this plugin's components.
     """
 
     def __init__(self, pts_voxel_encoder: dict, pts_middle_encoder: dict, pts_backbone: dict,
                  pts_bbox_head: dict, pts_neck: Optional[dict] = None, pts_bev_proj: Optional[dict] = None,
-                 train_cfg: Optional[dict] = None, test_cfg: Optional[dict] = None,
+                 train_cfg: Optional[Mapping] = None, test_cfg: Optional[Mapping] = None,
                  data_preprocessor: Optional[dict] = None, authors_init: bool = False,
-                 init_cfg: Union[dict, list, None] = None) -> None:
+                 init_cfg: Union[dict, list, None] = None, pts_fusion_layer: Optional[dict] = None,
+                 img_backbone: Optional[dict] = None, img_neck: Optional[dict] = None,
+                 img_rpn_head: Optional[dict] = None, img_roi_head: Optional[dict] = None) -> None:
+        absent = dict(pts_fusion_layer=pts_fusion_layer, img_backbone=img_backbone, img_neck=img_neck,
+                      img_rpn_head=img_rpn_head, img_roi_head=img_roi_head)
+        for name in _ABSENT_PARTS:
+            require_default("RadarGaussianDet3D", name, absent[name], None, "it has no camera branch")
+        for name, cfg in (("train_cfg", train_cfg), ("test_cfg", test_cfg)):
+            unknown = sorted(set(cfg or {}) - {"pts"})
+            if unknown:
+                raise ValueError(f"RadarGaussianDet3D: {name} has unknown key(s) {unknown}; only 'pts' (the "
+                                 f"head's settings) is read")
         # Built here: BaseModel would look the type up in mmengine's root registry, outside this scope.
-        preprocessor = MODELS.build(data_preprocessor or dict(type="Det3DDataPreprocessor"))
+        preprocessor = build_nested(MODELS, dict(data_preprocessor or dict(type="Det3DDataPreprocessor")))
         super().__init__(data_preprocessor=preprocessor, init_cfg=init_cfg)
-        self.pts_voxel_encoder = MODELS.build(pts_voxel_encoder)
-        self.pts_middle_encoder = MODELS.build(pts_middle_encoder)
-        self.pts_backbone = MODELS.build(pts_backbone)
-        self.pts_neck = MODELS.build(pts_neck) if pts_neck else None
+        self.pts_voxel_encoder = build_nested(MODELS, pts_voxel_encoder)
+        self.pts_middle_encoder = build_nested(MODELS, pts_middle_encoder)
+        self._check_encoder_matches_scatter()
+        self.pts_backbone = build_nested(MODELS, pts_backbone)
+        self.pts_neck = build_nested(MODELS, pts_neck) if pts_neck else None
         self.pts_bev_proj = build_bev_projection(pts_bev_proj)
         head = dict(pts_bbox_head)
         head.update(train_cfg=(train_cfg or {}).get("pts"), test_cfg=(test_cfg or {}).get("pts"))
-        self.pts_bbox_head = MODELS.build(head)
+        self.pts_bbox_head = build_nested(MODELS, head)
         self.authors_init = authors_init
 
+    def _check_encoder_matches_scatter(self) -> None:
+        """The encoder's optional `point_cloud_range` / `output_shape` (the authors' vocabulary) must be the
+        scatter's: the scatter is what uses them."""
+        for attr in ("point_cloud_range", "output_shape"):
+            mine = getattr(self.pts_voxel_encoder, attr, None)
+            theirs = getattr(self.pts_middle_encoder, attr, None)
+            if mine is not None and theirs is not None and [float(v) for v in mine] != [float(v) for v in theirs]:
+                raise ValueError(f"pts_voxel_encoder.{attr} = {list(mine)} disagrees with pts_middle_encoder.{attr} "
+                                 f"= {list(theirs)}; the scatter's is the one used")
+
     def init_weights(self) -> None:
-        """The working initialisation, or nothing with `authors_init` (spec 5.6)."""
+        """The working initialisation, or nothing with `authors_init` (ref §20)."""
         if not self.authors_init:
             super().init_weights()
 

@@ -5,7 +5,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ._frames import Frames
+from .frames import Frames
 
 _RESIDUALS = ("normed", "input")
 
@@ -13,7 +13,7 @@ _RESIDUALS = ("normed", "input")
 class GlobalFeatureAggregation(nn.Module):
     """x = Linear(f); x̂ = LN₁(x); h = Attn(x̂) + r; out = FFN(LN₂(h)) + h, attention within each frame only.
 
-    The defaults reproduce the authors' `PointAttention` (spec §2, §9.5): single head, unscaled logits
+    The defaults reproduce the authors' `PointAttention` (ref §10): single head, unscaled logits
     (qk_scale=1.0), no output projection, the residual r = x̂ (the normalised input), FFN
     Linear → GELU → Linear, LayerNorm eps 1e-5, no dropout. `num_heads`, `qk_scale=None` (1/√d_head),
     `out_proj=True` and `residual='input'` give the standard pre-norm transformer block (paper eq. 2).

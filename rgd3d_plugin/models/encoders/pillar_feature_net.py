@@ -5,9 +5,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from rgd3d_plugin.models.layers import build_norm_layer
 from rgd3d_plugin.registry import MODELS
-
-from ._norm import build_norm1d
 
 _BN1D = dict(type="BN1d", eps=1e-3, momentum=0.01)
 _MODES = ("max", "avg")
@@ -36,7 +35,7 @@ class PFNLayer(nn.Module):
         self.mode = mode
         units = out_channels if last_layer else out_channels // 2
         self.linear = nn.Linear(in_channels, units, bias=False)
-        self.norm = build_norm1d(norm_cfg, units)
+        self.norm = build_norm_layer(norm_cfg, units, dim=1)
 
     def forward(self, inputs: torch.Tensor, num_points: torch.Tensor) -> torch.Tensor:
         """Args: inputs [M, P, C_in]; num_points [M]. Returns [M, 1, units] (last) or [M, P, 2 · units]."""

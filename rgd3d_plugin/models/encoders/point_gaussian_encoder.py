@@ -5,15 +5,16 @@ from typing import Mapping, Optional, Sequence, Union
 import torch
 from torch import nn
 
+from rgd3d_plugin.models.layers import resolve_point_cloud_range
 from rgd3d_plugin.registry import MODELS
 from rgd3d_plugin.structures import Gaussians
 
-from . import _frames
+from . import frames as frame_layout
 from .gaussian_attributes import GaussianAttributes
 from .global_aggregation import GlobalFeatureAggregation
 from .local_aggregation import LocalFeatureAggregation
 
-# The authors' values (spec §2), the same for VoD and TJ4D.
+# The authors' values (ref §9, §11), the same for VoD and TJ4D.
 AUTHORS_LFA_CFG = MappingProxyType(dict(radius=0.32, reduce="mean"))
 AUTHORS_GAUSSIAN_CFG = MappingProxyType(dict(max_offset=0.0, max_scale=1.0, pred_opacities=False))
 
@@ -29,12 +30,13 @@ class PointGaussianEncoder(nn.Module):
     Args:
         in_channels: C, features per point, xyz first (VoD 7, TJ4D 8).
         out_channels: D, feature channels of each Gaussian (authors 64; any D works).
-        point_cloud_range: [xmin, ymin, zmin, xmax, ymax, zmax]; kept for the scatter and the detector
-            (the encoder itself does not crop). `pc_range` is the authors' alias.
+        point_cloud_range: [xmin, ymin, zmin, xmax, ymax, zmax], optional. The encoder does not crop: this
+            and `output_shape` are the authors' vocabulary (their encoder splatted itself), and
+            RadarGaussianDet3D checks that they agree with its scatter's. `pc_range` is the authors' alias.
         lfa_cfg: LocalFeatureAggregation kwargs (radius, reduce, backend) or None to disable LFA.
         gfa_cfg: True (the authors' block), a dict of GlobalFeatureAggregation kwargs, or None/False.
         gaussian_cfg: GaussianAttributes kwargs (max_offset, max_scale, pred_opacities).
-        output_shape: the BEV (H, W) of the authors' encoder, which splatted itself; kept for the scatter.
+        output_shape: the BEV (H, W) of the authors' encoder, optional (see point_cloud_range).
         pc_range: alias of point_cloud_range.
     """
 
@@ -45,14 +47,9 @@ class PointGaussianEncoder(nn.Module):
         super().__init__()
         if not isinstance(in_channels, int) or in_channels < 3:
             raise ValueError(f"in_channels must be an int >= 3 (xyz first), got {in_channels!r}")
-        if point_cloud_range is not None and pc_range is not None:
-            raise ValueError("give point_cloud_range or its alias pc_range, not both")
-        point_cloud_range = point_cloud_range if point_cloud_range is not None else pc_range
-        if point_cloud_range is not None and len(point_cloud_range) != 6:
-            raise ValueError(f"point_cloud_range must have 6 values, got {list(point_cloud_range)}")
         self.in_channels = in_channels
         self.out_channels = out_channels
-        self.point_cloud_range = None if point_cloud_range is None else [float(v) for v in point_cloud_range]
+        self.point_cloud_range = resolve_point_cloud_range(point_cloud_range, pc_range, required=False)
         self.output_shape = None if output_shape is None else [int(v) for v in output_shape]
         self.lfa = None if lfa_cfg is None else LocalFeatureAggregation(in_channels, out_channels, **dict(lfa_cfg))
         if gfa_cfg is True:
@@ -81,7 +78,7 @@ class PointGaussianEncoder(nn.Module):
             Gaussians with N = all points of the batch (means [N, 3], scales [N, 3], rotations [N, 4],
             opacities [N], features [N, D], batch_idx [N], batch_size B).
         """
-        frames = self._frames(points, args, batch_idx, batch_size, kwargs)
+        frames = self._layout(points, args, batch_idx, batch_size, kwargs)
         xyz, feats = frames.points[:, :3], frames.points
         aggregated = []
         if self.lfa is not None:
@@ -91,18 +88,19 @@ class PointGaussianEncoder(nn.Module):
         means, scales, rotations, opacities, features = self.attributes(xyz, feats, aggregated)
         return Gaussians(means, scales, rotations, opacities, features, frames.batch_idx, frames.batch_size)
 
-    def _frames(self, points, args, batch_idx, batch_size, kwargs) -> _frames.Frames:
+    def _layout(self, points, args, batch_idx, batch_size, kwargs) -> frame_layout.Frames:
         if isinstance(points, (list, tuple)):
-            return _frames.from_list(points, self.in_channels)
+            return frame_layout.from_list(points, self.in_channels)
         if isinstance(points, torch.Tensor) and points.dim() == 3:
             if len(args) < 2:
                 raise ValueError("the voxel call needs forward(features [M, P, C], num_points [M], coors [M, 4])")
-            batch_size = batch_size if batch_size is not None else _frames.batch_size_from_args(args[2:], kwargs)
-            return _frames.from_voxels(points, args[0], args[1], batch_size, self.in_channels)
+            if batch_size is None:
+                batch_size = frame_layout.batch_size_from_args(args[2:], kwargs)
+            return frame_layout.from_voxels(points, args[0], args[1], batch_size, self.in_channels)
         if batch_idx is None and args and isinstance(args[0], torch.Tensor):
             batch_idx = args[0]
         if batch_idx is None:
             if not isinstance(points, torch.Tensor):
                 raise TypeError(f"points must be a list of tensors or a Tensor, got {type(points).__name__}")
             batch_idx = torch.zeros(points.shape[0], dtype=torch.long, device=points.device)
-        return _frames.from_packed(points, batch_idx, batch_size, self.in_channels)
+        return frame_layout.from_packed(points, batch_idx, batch_size, self.in_channels)

@@ -1,27 +1,35 @@
-"""CenterPoint detection head for radar boxes (x, y, z, dx, dy, dz, yaw), with the Box Gaussian Loss."""
+"""CenterPoint detection head for radar boxes (x, y, z, dx, dy, dz, yaw[, vx, vy]), with the Box Gaussian Loss."""
 import logging
-from typing import Dict, List, Optional, Sequence, Union
+from types import MappingProxyType
+from typing import Dict, List, Mapping, Optional, Sequence, Union
 
 import torch
 from mmengine.logging import print_log
 from mmengine.model import BaseModule, ModuleList
 from mmengine.structures import InstanceData
-from rgd3d_plugin.registry import MODELS, TASK_UTILS
+
+from rgd3d_plugin.models.layers import (BOX_CODE_SIZE, BOX_SIZE, REGRESSION_HEADS, VELOCITY_HEAD, ConvModule,
+                                        box_code_size, box_size, clamp_finite)
+from rgd3d_plugin.registry import MODELS, TASK_UTILS, build_nested
 from rgd3d_plugin.structures.boxes import wrap_angle
 
 from .centerpoint_targets import TaskTargets, centerpoint_targets
-from .circle_nms import circle_nms
-from .conv_module import ConvBNReLU
+from .head_cfg import check_test_cfg, check_train_cfg
+from .nms import circle_nms, rotated_nms
+from .separate_head import DEFAULT_CONV_CFG, DEFAULT_NORM_CFG
 
 # Raw outputs are clamped to this before the losses, so a diverging prediction gives large, finite losses.
 _MAX_LOGIT = 1.0e4
 _MAX_LOG_SIZE = 6.9  # exp(6.9) ~ 1 km
-_CLIP = 1e-4  # clip_sigmoid bounds (spec 5.3)
-_REG_KEYS = ("reg", "height", "dim", "rot")
+_CLIP = 1e-4  # mmdet3d's clip_sigmoid bounds (ref §16)
+# Channels of each regression branch, in code order.
+_HEAD_CHANNELS = dict(reg=2, height=1, dim=3, rot=2, vel=2)
+_BEV_COLUMNS = [0, 1, 3, 4, 6]  # (x, y, dx, dy, yaw) of a decoded box, for the rotated NMS
 
-
-def _finite(x: torch.Tensor, bound: float = _MAX_LOGIT) -> torch.Tensor:
-    return torch.nan_to_num(x, nan=0.0, posinf=bound, neginf=-bound).clamp(-bound, bound)
+DEFAULT_COMMON_HEADS = MappingProxyType(dict(reg=(2, 2), height=(1, 2), dim=(3, 2), rot=(2, 2)))
+DEFAULT_LOSS_CLS = MappingProxyType(dict(type="GaussianFocalLoss", reduction="mean"))
+DEFAULT_LOSS_BBOX = MappingProxyType(dict(type="L1Loss", reduction="mean", loss_weight=0.25))
+DEFAULT_SEPARATE_HEAD = MappingProxyType(dict(type="SeparateHead", init_bias=-2.19, final_kernel=3))
 
 
 def _gather_cells(x: torch.Tensor, ind: torch.Tensor) -> torch.Tensor:
@@ -32,47 +40,67 @@ def _gather_cells(x: torch.Tensor, ind: torch.Tensor) -> torch.Tensor:
 
 @MODELS.register_module()
 class CenterHead(BaseModule):
-    """Shared 3x3 conv, then one SeparateHead per task (spec 5.1), CenterPoint targets and losses (5.2-5.4),
-    top-K decoding and circle NMS (5.5).
+    """Shared 3x3 ConvModule, then one SeparateHead per task (ref §14), CenterPoint targets and losses
+    (ref §15-§18), top-K decoding and circle or rotated NMS (ref §19).
+
+    Module names and state-dict keys are mmdet3d 1.x's (`shared_conv.conv.weight`, `shared_conv.bn.*`,
+    `task_heads.0.reg.0.conv.weight`, `task_heads.0.reg.1.weight`, ...), so mmdet3d checkpoints load strictly.
+    Nested parts (bbox_coder, separate_head, losses) are built in this plugin's scope: `SeparateHead`,
+    `mmdet.GaussianFocalLoss` or `mmdet3d.CenterPointBBoxCoder` are this plugin's, whatever is installed.
 
     Args:
         in_channels: input channels (an int, or a list that is summed).
         tasks: [dict(num_class, class_names)]; global class ids follow the concatenated class names.
-        bbox_coder: config of a TASK_UTILS coder (CenterPointBBoxCoder).
-        common_heads: dict(name=(out_channels, num_conv)) of the regression branches; must hold reg (2),
-            height (1), dim (3) and rot (2).
+        bbox_coder: config of a TASK_UTILS coder (CenterPointBBoxCoder); its code_size is 9 with a `vel`
+            branch, else 7.
+        common_heads: dict(name=(out_channels, num_conv)) of the regression branches: reg (2), height (1),
+            dim (3), rot (2), and optionally vel (2) for boxes with velocity.
         loss_cls: heatmap loss config (GaussianFocalLoss).
         loss_bbox: regression loss config (L1Loss, loss_weight 0.25).
         loss_gaussian: optional Box Gaussian Loss config.
-        separate_head: SeparateHead config (type, init_bias, final_kernel, head_conv).
+        separate_head: SeparateHead config (type, init_bias, final_kernel, head_conv, ...).
         share_conv_channel: channels of the shared conv.
         num_heatmap_convs: convs of the heatmap branch.
-        norm_cfg: BN config of the shared conv (mmcv default eps 1e-5, momentum 0.1).
+        conv_cfg: conv config of the shared conv (`dict(type='Conv2d')`).
+        norm_cfg: batch-norm config of the shared conv (default BN2d: eps 1e-5, momentum 0.1).
+        bias: bias of the shared conv: 'auto' (none before a norm) or a bool.
         norm_bbox: regress log sizes.
         bgl_xy_in_cells: compute the BGL centre offsets in heatmap cells instead of metres, the authors'
-            unit mismatch (spec 5.3 / 5.4, quirk 8); only the configs that reproduce the paper set it.
-        train_cfg: grid_size, voxel_size, out_size_factor, point_cloud_range, gaussian_overlap, min_radius,
-            max_objs, code_weights (mmdet3d's `train_cfg.pts`).
-        test_cfg: min_radius (per task, squared metres), post_max_size, nms_type='circle' (`test_cfg.pts`).
+            unit mismatch (ref §18); only the configs that reproduce the paper set it.
+        train_cfg: mmdet3d's `train_cfg.pts`: grid_size, voxel_size, out_size_factor, point_cloud_range,
+            gaussian_overlap, min_radius, max_objs, dense_reg, code_weights (see head_cfg.check_train_cfg).
+        test_cfg: mmdet3d's `test_cfg.pts`: nms_type, min_radius, post_max_size, score_threshold,
+            post_center_limit_range, pre_max_size, nms_thr (see head_cfg.check_test_cfg).
         init_cfg: mmengine init config.
     """
 
     def __init__(self, in_channels: Union[int, Sequence[int]] = 256, tasks: Optional[List[dict]] = None,
-                 bbox_coder: Optional[dict] = None, common_heads: Optional[dict] = None,
-                 loss_cls: Optional[dict] = None, loss_bbox: Optional[dict] = None,
-                 loss_gaussian: Optional[dict] = None, separate_head: Optional[dict] = None,
-                 share_conv_channel: int = 64, num_heatmap_convs: int = 2, norm_cfg: Optional[dict] = None,
-                 norm_bbox: bool = True, bgl_xy_in_cells: bool = False, train_cfg: Optional[dict] = None,
-                 test_cfg: Optional[dict] = None, init_cfg: Union[dict, list, None] = None) -> None:
+                 bbox_coder: Optional[dict] = None, common_heads: Mapping = DEFAULT_COMMON_HEADS,
+                 loss_cls: Mapping = DEFAULT_LOSS_CLS, loss_bbox: Mapping = DEFAULT_LOSS_BBOX,
+                 loss_gaussian: Optional[dict] = None, separate_head: Mapping = DEFAULT_SEPARATE_HEAD,
+                 share_conv_channel: int = 64, num_heatmap_convs: int = 2,
+                 conv_cfg: Optional[Mapping] = DEFAULT_CONV_CFG, norm_cfg: Optional[Mapping] = DEFAULT_NORM_CFG,
+                 bias: Union[bool, str] = "auto", norm_bbox: bool = True, bgl_xy_in_cells: bool = False,
+                 train_cfg: Optional[Mapping] = None, test_cfg: Optional[Mapping] = None,
+                 init_cfg: Union[dict, list, None] = None) -> None:
         super().__init__(init_cfg=init_cfg)
         if not tasks:
             raise ValueError("tasks must list at least one dict(num_class=..., class_names=[...])")
-        common_heads = dict(common_heads or dict(reg=(2, 2), height=(1, 2), dim=(3, 2), rot=(2, 2)))
-        missing = [k for k in _REG_KEYS if k not in common_heads]
+        common_heads = dict(common_heads)
+        missing = [k for k in REGRESSION_HEADS if k not in common_heads]
         if missing:
-            raise ValueError(f"common_heads must define {list(_REG_KEYS)}; missing {missing}")
+            raise ValueError(f"common_heads must define {list(REGRESSION_HEADS)}; missing {missing}")
+        for name, spec in common_heads.items():
+            if name not in _HEAD_CHANNELS:
+                raise ValueError(f"common_heads: unknown branch {name!r}; CenterHead regresses "
+                                 f"{list(_HEAD_CHANNELS)}")
+            if spec[0] != _HEAD_CHANNELS[name]:
+                raise ValueError(f"common_heads[{name!r}] must have {_HEAD_CHANNELS[name]} channels, got {spec[0]}")
         if bbox_coder is None:
             raise ValueError("bbox_coder is required (e.g. dict(type='CenterPointBBoxCoder', ...))")
+        self.with_velocity = VELOCITY_HEAD in common_heads
+        self.reg_heads = REGRESSION_HEADS + ((VELOCITY_HEAD,) if self.with_velocity else ())
+        self.code_size = box_code_size(self.with_velocity)
         in_channels = in_channels if isinstance(in_channels, int) else sum(in_channels)
         self.in_channels = in_channels
         self.class_names = [name for task in tasks for name in task["class_names"]]
@@ -85,41 +113,35 @@ class CenterHead(BaseModule):
             start += task["num_class"]
         self.norm_bbox = norm_bbox
         self.bgl_xy_in_cells = bgl_xy_in_cells
-        self.train_cfg = train_cfg
-        self.test_cfg = test_cfg
-        if test_cfg is not None:
-            self._check_test_cfg(test_cfg)
 
-        self.bbox_coder = TASK_UTILS.build(bbox_coder)
-        self.loss_cls = MODELS.build(loss_cls or dict(type="GaussianFocalLoss", reduction="mean"))
-        self.loss_bbox = MODELS.build(loss_bbox or dict(type="L1Loss", reduction="mean", loss_weight=0.25))
-        self.loss_gaussian = MODELS.build(loss_gaussian) if loss_gaussian else None
+        self.bbox_coder = build_nested(TASK_UTILS, dict(bbox_coder))
+        if self.bbox_coder.code_size != box_size(self.with_velocity):
+            raise ValueError(f"bbox_coder.code_size = {self.bbox_coder.code_size} needs "
+                             f"{'no ' if self.bbox_coder.code_size == BOX_SIZE else 'a '}'{VELOCITY_HEAD}' branch "
+                             f"in common_heads (it has {list(common_heads)})")
+        self.train_cfg = None if train_cfg is None else check_train_cfg(train_cfg, self.code_size, self.bbox_coder)
+        self.test_cfg = None if test_cfg is None else check_test_cfg(test_cfg, len(tasks), self.bbox_coder)
+        self.loss_cls = build_nested(MODELS, dict(loss_cls))
+        self.loss_bbox = build_nested(MODELS, dict(loss_bbox))
+        self.loss_gaussian = build_nested(MODELS, dict(loss_gaussian)) if loss_gaussian else None
         if self.loss_gaussian is not None and self.loss_gaussian.per_class \
                 and len(self.loss_gaussian.a) != len(self.class_names):
             raise ValueError(f"loss_gaussian.a has {len(self.loss_gaussian.a)} values but the tasks name "
                              f"{len(self.class_names)} classes {self.class_names}")
-        if train_cfg is not None and len(train_cfg.get("code_weights", [1.0] * 8)) != 8:
-            raise ValueError(f"train_cfg.code_weights needs 8 values (dx, dy, z, log dims, sin, cos), got "
-                             f"{list(train_cfg['code_weights'])}")
 
-        self.shared_conv = ConvBNReLU(in_channels, share_conv_channel, 3, norm_cfg)
-        separate_head = dict(separate_head or dict(type="SeparateHead", init_bias=-2.19, final_kernel=3))
+        self.shared_conv = ConvModule(in_channels, share_conv_channel, 3, padding=1, bias=bias, conv_cfg=conv_cfg,
+                                      norm_cfg=norm_cfg)
         heads = []
         for ids in self.task_class_ids:
             branch_cfg = dict(common_heads, heatmap=(len(ids), num_heatmap_convs))
-            heads.append(MODELS.build(dict(separate_head, in_channels=share_conv_channel, heads=branch_cfg)))
+            heads.append(build_nested(MODELS, dict(separate_head, in_channels=share_conv_channel,
+                                                   heads=branch_cfg)))
         self.task_heads = ModuleList(heads)  # mmengine's: forwards init_weights to each SeparateHead
-
-    def _check_test_cfg(self, cfg: dict) -> None:
-        if cfg.get("nms_type", "circle") != "circle":
-            raise ValueError(f"test_cfg.nms_type must be 'circle', got {cfg['nms_type']!r}")
-        if len(cfg["min_radius"]) != len(self.task_class_ids):
-            raise ValueError(f"test_cfg.min_radius needs one value per task ({len(self.task_class_ids)}), got "
-                             f"{list(cfg['min_radius'])}")
 
     def forward(self, x: Union[torch.Tensor, Sequence[torch.Tensor]]) -> List[Dict[str, torch.Tensor]]:
         """Args: x: [B, in_channels, H, W] (or a one-element list of it). Returns per task
-        {reg [B,2,H,W], height [B,1,H,W], dim [B,3,H,W], rot [B,2,H,W], heatmap [B,num_class,H,W]}."""
+        {reg [B,2,H,W], height [B,1,H,W], dim [B,3,H,W], rot [B,2,H,W], (vel [B,2,H,W],)
+        heatmap [B,num_class,H,W]}."""
         if isinstance(x, (list, tuple)):
             x = x[0]
         if x.dim() != 4 or x.shape[1] != self.in_channels:
@@ -133,18 +155,24 @@ class CenterHead(BaseModule):
         return self.loss_by_feat(self(x), [s.gt_instances_3d for s in batch_data_samples])
 
     def _clean_gt(self, batch_gt_instances_3d: list, device: torch.device):
+        """Per frame boxes [M, 7] (or [M, 9] with velocity) and labels [M]; degenerate boxes dropped."""
+        width = box_size(self.with_velocity)
         boxes, labels = [], []
         for i, inst in enumerate(batch_gt_instances_3d):
             b, lab = inst.bboxes_3d, inst.labels_3d
-            if not isinstance(b, torch.Tensor) or b.dim() != 2 or b.shape[1] != 7:
-                raise ValueError(f"batch_gt_instances_3d[{i}].bboxes_3d must be a Tensor [M, 7], got "
-                                 f"{getattr(b, 'shape', type(b))}")
+            b = getattr(b, "tensor", b)  # mmdet3d's box objects (bottom-centre boxes) carry a tensor
+            accepted = (width,) if self.with_velocity else (BOX_SIZE, BOX_SIZE + 2)
+            if not isinstance(b, torch.Tensor) or b.dim() != 2 or b.shape[1] not in accepted:
+                want = " or ".join(f"[M, {w}]" for w in accepted)
+                raise ValueError(f"batch_gt_instances_3d[{i}].bboxes_3d must be a Tensor (or a box object) "
+                                 f"{want}, got {getattr(b, 'shape', type(b))}")
             if not isinstance(lab, torch.Tensor) or lab.shape != b.shape[:1]:
                 raise ValueError(f"batch_gt_instances_3d[{i}].labels_3d must be a Tensor [{b.shape[0]}], got "
                                  f"{getattr(lab, 'shape', type(lab))}")
-            boxes.append(b.to(device=device, dtype=torch.float32))
+            boxes.append(b[:, :width].to(device=device, dtype=torch.float32))
             labels.append(lab.to(device=device, dtype=torch.long))
-        good = [(torch.isfinite(b).all(dim=1) & (b[:, 3:6] > 0).all(dim=1)) for b in boxes]
+        # Velocities may be NaN (unknown): the regression loss masks them; the box itself must be finite.
+        good = [(torch.isfinite(b[:, :BOX_SIZE]).all(dim=1) & (b[:, 3:6] > 0).all(dim=1)) for b in boxes]
         num_bad = int(sum((~g).sum() for g in good)) if good else 0  # one host sync per batch
         if num_bad:
             print_log(f"CenterHead: skipped {num_bad} ground-truth box(es) with a non-positive or non-finite "
@@ -165,24 +193,24 @@ class CenterHead(BaseModule):
         return centerpoint_targets(
             boxes, labels, self.task_class_ids, feature_size=feature_size, pc_range=cfg["point_cloud_range"],
             voxel_size=cfg["voxel_size"], out_size_factor=osf, gaussian_overlap=cfg["gaussian_overlap"],
-            min_radius=cfg["min_radius"], max_objs=cfg["max_objs"], norm_bbox=self.norm_bbox)
+            min_radius=cfg["min_radius"], max_objs=cfg["max_objs"] * cfg["dense_reg"], norm_bbox=self.norm_bbox)
 
     def loss_by_feat(self, preds: List[Dict[str, torch.Tensor]],
                      batch_gt_instances_3d: list) -> Dict[str, torch.Tensor]:
         """Per task `task{i}.loss_heatmap`, `task{i}.loss_bbox` and (with BGL) `task{i}.loss_gaussian`."""
         targets = self.get_targets(batch_gt_instances_3d, preds[0]["heatmap"].device)
-        code_weights = preds[0]["heatmap"].new_tensor(self.train_cfg.get("code_weights", [1.0] * 8))
+        code_weights = preds[0]["heatmap"].new_tensor(self.train_cfg["code_weights"])
         losses = {}
         for t, (pred, tgt) in enumerate(zip(preds, targets)):
             if pred["heatmap"].shape != tgt.heatmap.shape:
                 raise ValueError(f"task {t}: heatmap prediction {tuple(pred['heatmap'].shape)} does not match the "
                                  f"target {tuple(tgt.heatmap.shape)} from train_cfg.grid_size / out_size_factor")
-            heat = _finite(pred["heatmap"]).sigmoid().clamp(_CLIP, 1 - _CLIP)
+            heat = clamp_finite(pred["heatmap"], _MAX_LOGIT).sigmoid().clamp(_CLIP, 1 - _CLIP)
             num_peaks = tgt.heatmap.eq(1).sum().to(heat.dtype)
             losses[f"task{t}.loss_heatmap"] = self.loss_cls(heat, tgt.heatmap, avg_factor=num_peaks.clamp(min=1))
 
-            code = _finite(torch.cat([pred[k] for k in _REG_KEYS], dim=1))
-            code = _gather_cells(code, tgt.ind)  # [B, max_objs, 8]
+            code = clamp_finite(torch.cat([pred[k] for k in self.reg_heads], dim=1), _MAX_LOGIT)
+            code = _gather_cells(code, tgt.ind)  # [B, max_objs, code_size]
             mask = tgt.mask.to(code.dtype)
             num_pos = mask.sum()
             weight = mask.unsqueeze(-1) * (~torch.isnan(tgt.anno_box)).to(code.dtype) * code_weights
@@ -192,10 +220,10 @@ class CenterHead(BaseModule):
         return losses
 
     def _box_gaussian_loss(self, code: torch.Tensor, tgt: TaskTargets, num_pos: torch.Tensor) -> torch.Tensor:
-        """BGL on the boxes decoded at the GT centre cells, averaged over the positives (spec 5.3 / 5.4)."""
+        """BGL on the boxes decoded at the GT centre cells, averaged over the positives (ref §17, §18)."""
         mask = tgt.mask.reshape(-1)
-        code = code.reshape(-1, 8)
-        target = tgt.anno_box.reshape(-1, 8)
+        code = code.reshape(-1, self.code_size)[:, :BOX_CODE_SIZE]
+        target = tgt.anno_box.reshape(-1, self.code_size)[:, :BOX_CODE_SIZE]
         delta = code[:, :3] - target[:, :3]
         if not self.bgl_xy_in_cells:
             cfg = self.train_cfg
@@ -219,13 +247,37 @@ class CenterHead(BaseModule):
         """Forward and decoding; returns one InstanceData per frame."""
         return self.predict_by_feat(self(x), [s.metainfo for s in batch_data_samples])
 
+    def _task_keep(self, t: int, dec: Dict[str, torch.Tensor]) -> torch.Tensor:
+        """[B, K] kept candidates of task t: test_cfg's filters and NMS in mmdet3d's order."""
+        cfg = self.test_cfg
+        valid = dec["mask"]
+        if cfg["score_threshold"] > 0:
+            valid = valid & (dec["scores"] >= cfg["score_threshold"])
+        if cfg["pre_max_size"] is not None:
+            valid = valid & (valid.cumsum(dim=1) <= cfg["pre_max_size"])  # rows are sorted by score
+        if cfg["nms_type"] == "circle":
+            keep = circle_nms(dec["bboxes"][..., :2], valid, cfg["min_radius"][t], cfg["post_max_size"])
+        else:
+            keep = rotated_nms(dec["bboxes"][..., _BEV_COLUMNS], valid, cfg["nms_thr"], cfg["post_max_size"])
+        if cfg["post_center_limit_range"] is not None:
+            centre = dec["bboxes"][..., :3]
+            lo = centre.new_tensor(cfg["post_center_limit_range"][:3])
+            hi = centre.new_tensor(cfg["post_center_limit_range"][3:])
+            keep = keep & ((centre >= lo) & (centre <= hi)).all(dim=-1)
+        return keep
+
     def predict_by_feat(self, preds: List[Dict[str, torch.Tensor]],
                         batch_input_metas: Optional[list] = None) -> List[InstanceData]:
-        """Decode every task, circle-NMS per task, and merge.
+        """Decode every task, filter and NMS per task (test_cfg), and merge.
+
+        Args:
+            preds: the forward's per-task maps.
+            batch_input_metas: per-frame metainfo; a frame whose metainfo has mmdet3d's `box_type_3d` gets
+                its boxes as `box_type_3d(boxes, box_dim)`, else as a tensor.
 
         Returns:
-            Per frame InstanceData with bboxes_3d [K, 7] (z at the box bottom, yaw in [-pi, pi)),
-            scores_3d [K], labels_3d [K] int64 global class ids.
+            Per frame InstanceData with bboxes_3d [K, 7] (z at the box bottom, yaw in [-pi, pi); [K, 9] with
+            velocity), scores_3d [K], labels_3d [K] int64 global class ids.
         """
         if self.test_cfg is None:
             raise ValueError("CenterHead needs test_cfg (min_radius, post_max_size) to predict")
@@ -233,18 +285,21 @@ class CenterHead(BaseModule):
         for t, pred in enumerate(preds):
             dim = pred["dim"].clamp(max=_MAX_LOG_SIZE).exp() if self.norm_bbox else pred["dim"]
             dec = self.bbox_coder.decode(pred["heatmap"].sigmoid(), pred["rot"][:, 0:1], pred["rot"][:, 1:2],
-                                         pred["height"], dim, pred["reg"])
-            keeps.append(circle_nms(dec["bboxes"][..., :2], dec["mask"], self.test_cfg["min_radius"][t],
-                                    self.test_cfg["post_max_size"]))
+                                         pred["height"], dim, pred["reg"], vel=pred.get(VELOCITY_HEAD))
+            keeps.append(self._task_keep(t, dec))
             boxes.append(dec["bboxes"])
             scores.append(dec["scores"])
             labels.append(dec["labels"] + self.task_class_ids[t][0])
         boxes, scores, labels, keep = (torch.cat(v, dim=1) for v in (boxes, scores, labels, keeps))
         # Gravity centre -> bottom, yaw -> [-pi, pi).
         boxes = torch.cat([boxes[..., :2], boxes[..., 2:3] - boxes[..., 5:6] / 2, boxes[..., 3:6],
-                           wrap_angle(boxes[..., 6:7])], dim=-1)
+                           wrap_angle(boxes[..., 6:7]), boxes[..., BOX_SIZE:]], dim=-1)
         results = []
         for b in range(boxes.shape[0]):
             k = keep[b]
-            results.append(InstanceData(bboxes_3d=boxes[b][k], scores_3d=scores[b][k], labels_3d=labels[b][k]))
+            frame_boxes = boxes[b][k]
+            box_type = (batch_input_metas[b] or {}).get("box_type_3d") if batch_input_metas else None
+            if box_type is not None:
+                frame_boxes = box_type(frame_boxes, frame_boxes.shape[-1])
+            results.append(InstanceData(bboxes_3d=frame_boxes, scores_3d=scores[b][k], labels_3d=labels[b][k]))
         return results

@@ -1,15 +1,19 @@
 """CenterPoint training targets, vectorised over the objects of a batch (no per-object Python loop).
 
-Semantics of mmdet3d's `CenterHead.get_targets_single` (spec 5.2): per task and frame, the first `max_objs`
-objects of the task in input order get slot k = their rank; the object's size in feature cells sets a
-Gaussian radius max(min_radius, int(gaussian_radius)); the centre cell is the truncated (towards zero)
-continuous centre, and objects whose cell is off the map are skipped; the Gaussians (sigma = (2r + 1) / 6)
-are max-composed into the task's heatmap; the regression target is
-[centre - cell (2), z_gravity, log dx, log dy, log dz (norm_bbox) or dims, sin yaw, cos yaw].
+Semantics of mmdet3d's `CenterHead.get_targets_single` (ref §15): per task and frame, the task's objects
+are ordered class by class (all of its first class in input order, then its second, ...) and the first
+`max_objs` get slot k = their rank; the object's size in feature cells sets a Gaussian radius
+max(min_radius, int(gaussian_radius)); the centre cell is the truncated (towards zero) continuous centre,
+and objects whose cell is off the map are skipped (their slot stays empty); the Gaussians
+(sigma = (2r + 1) / 6) are max-composed into the task's heatmap; the regression target is
+[centre - cell (2), z_gravity, log dx, log dy, log dz (norm_bbox) or dims, sin yaw, cos yaw] and, for boxes
+with velocity, [vx, vy].
 """
 from typing import List, NamedTuple, Sequence
 
 import torch
+
+from rgd3d_plugin.models.layers import BOX_SIZE, BOX_SIZE_WITH_VELOCITY, box_code_size
 
 
 class TaskTargets(NamedTuple):
@@ -17,7 +21,7 @@ class TaskTargets(NamedTuple):
 
     Attributes:
         heatmap: [B, num_class, H, W] Gaussian heatmap, peaks exactly 1.
-        anno_box: [B, max_objs, 8] regression targets.
+        anno_box: [B, max_objs, 8] regression targets ([B, max_objs, 10] with velocity).
         ind: [B, max_objs] int64 flat index y * W + x of each object's centre cell.
         mask: [B, max_objs] bool, True for an assigned object.
         labels: [B, max_objs] int64 global class id of each slot (0 where unassigned).
@@ -99,7 +103,8 @@ def task_targets(boxes: torch.Tensor, labels: torch.Tensor, batch_idx: torch.Ten
     """Targets of one task.
 
     Args:
-        boxes: [M, 7] GT boxes of the whole batch, (x, y, z_bottom, dx, dy, dz, yaw), sizes > 0.
+        boxes: [M, 7] GT boxes of the whole batch, (x, y, z_bottom, dx, dy, dz, yaw), sizes > 0, or [M, 9]
+            with (vx, vy) appended: the regression code then ends with the velocity.
         labels: [M] int64 global class ids.
         batch_idx: [M] int64 frame of each box, non-decreasing.
         batch_size: number of frames B.
@@ -118,11 +123,15 @@ def task_targets(boxes: torch.Tensor, labels: torch.Tensor, batch_idx: torch.Ten
     device, dtype = boxes.device, boxes.dtype
     num_class = len(class_ids)
     ids = torch.as_tensor(list(class_ids), device=device, dtype=torch.long)
+    if boxes.shape[1] not in (BOX_SIZE, BOX_SIZE_WITH_VELOCITY):
+        raise ValueError(f"boxes must have {BOX_SIZE} or {BOX_SIZE_WITH_VELOCITY} columns, got {tuple(boxes.shape)}")
     in_task = (labels.view(-1, 1) == ids.view(1, -1))
     local = in_task.long().argmax(dim=1)
     in_task = in_task.any(dim=1)
-    # Keep the task's boxes in input order; their rank within the frame is the target slot.
+    # The task's boxes class by class, in input order within a class (a stable sort on frame, then class);
+    # their rank within the frame is the target slot.
     order = torch.nonzero(in_task).view(-1)
+    order = order[torch.argsort(batch_idx[order] * num_class + local[order], stable=True)]
     boxes, local, bidx = boxes[order], local[order], batch_idx[order]
     slot = rank_within_frame(bidx)
     cell_x = voxel_size[0] * out_size_factor
@@ -147,9 +156,10 @@ def task_targets(boxes: torch.Tensor, labels: torch.Tensor, batch_idx: torch.Ten
 
     dims = boxes[:, 3:6].log() if norm_bbox else boxes[:, 3:6]
     z_gravity = boxes[:, 2] + boxes[:, 5] / 2
-    code = torch.cat([torch.stack([cx - ix, cy - iy, z_gravity], dim=1), dims,
-                      torch.stack([boxes[:, 6].sin(), boxes[:, 6].cos()], dim=1)], dim=1)
-    anno_box = boxes.new_zeros(batch_size, max_objs, 8)
+    parts = [torch.stack([cx - ix, cy - iy, z_gravity], dim=1), dims,
+             torch.stack([boxes[:, 6].sin(), boxes[:, 6].cos()], dim=1), boxes[:, BOX_SIZE:]]
+    code = torch.cat(parts, dim=1)
+    anno_box = boxes.new_zeros(batch_size, max_objs, box_code_size(boxes.shape[1] == BOX_SIZE_WITH_VELOCITY))
     ind = torch.zeros(batch_size, max_objs, dtype=torch.long, device=device)
     mask = torch.zeros(batch_size, max_objs, dtype=torch.bool, device=device)
     slot_labels = torch.zeros(batch_size, max_objs, dtype=torch.long, device=device)
@@ -165,7 +175,8 @@ def centerpoint_targets(gt_boxes: List[torch.Tensor], gt_labels: List[torch.Tens
     """Targets of every task for a batch.
 
     Args:
-        gt_boxes: per frame [M_i, 7] boxes (x, y, z_bottom, dx, dy, dz, yaw) with positive sizes.
+        gt_boxes: per frame [M_i, 7] boxes (x, y, z_bottom, dx, dy, dz, yaw) with positive sizes, or [M_i, 9]
+            with (vx, vy).
         gt_labels: per frame [M_i] int64 global class ids.
         task_class_ids: the global class ids of each task.
         **cfg: the keyword arguments of :func:`task_targets` after `class_ids`.

@@ -15,6 +15,7 @@ from typing import Optional, Sequence, Union
 import torch
 from mmengine.model import BaseModule
 
+from rgd3d_plugin.models.layers import clamp_finite
 from rgd3d_plugin.registry import MODELS
 
 from .reduction import check_reduction, weight_reduce_loss
@@ -26,10 +27,6 @@ MAX_SIZE = 1.0e3
 DEFAULT_MIN_SIZE = 1.0e-3
 
 ScaleA = Union[float, torch.Tensor]
-
-
-def _finite(x: torch.Tensor, bound: float) -> torch.Tensor:
-    return torch.nan_to_num(x, nan=0.0, posinf=bound, neginf=-bound).clamp(-bound, bound)
 
 
 def box_gaussian_kl_parts(delta: torch.Tensor, pred_sizes: torch.Tensor, pred_sin: torch.Tensor,
@@ -50,10 +47,10 @@ def box_gaussian_kl_parts(delta: torch.Tensor, pred_sizes: torch.Tensor, pred_si
     Returns:
         [N] KL divergences.
     """
-    delta = _finite(delta, MAX_ABS_COORD)
+    delta = clamp_finite(delta, MAX_ABS_COORD)
     pred_sizes = torch.nan_to_num(pred_sizes, nan=min_size, posinf=MAX_SIZE).clamp(min_size, MAX_SIZE)
-    pred_sin = _finite(pred_sin, 1.0)
-    pred_cos = _finite(pred_cos, 1.0)
+    pred_sin = clamp_finite(pred_sin, 1.0)
+    pred_cos = clamp_finite(pred_cos, 1.0)
     half_p = pred_sizes / 2  # standard deviations times a
     half_t = target_sizes / 2
     var_p = half_p.square()
@@ -104,7 +101,7 @@ def box_gaussian_kl(pred: torch.Tensor, target: torch.Tensor, a: ScaleA = 1.0,
                          f"{tuple(target.shape)}")
     if isinstance(a, torch.Tensor) and a.dim() > 0 and a.shape != pred.shape[:1]:
         raise ValueError(f"a must be a scalar or have shape [N] = [{pred.shape[0]}], got {tuple(a.shape)}")
-    yaw = _finite(pred[:, 6], MAX_ABS_COORD)
+    yaw = clamp_finite(pred[:, 6], MAX_ABS_COORD)
     return box_gaussian_kl_parts(pred[:, :3] - target[:, :3], pred[:, 3:6], yaw.sin(), yaw.cos(),
                                  target[:, 3:6], target[:, 6].sin(), target[:, 6].cos(), a, min_size)
 

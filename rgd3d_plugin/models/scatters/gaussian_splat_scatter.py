@@ -4,6 +4,7 @@ from typing import Optional, Sequence, Union
 import torch
 from torch import nn
 
+from rgd3d_plugin.models.layers import resolve_point_cloud_range
 from rgd3d_plugin.ops import bev_gaussian_splat
 from rgd3d_plugin.registry import MODELS
 from rgd3d_plugin.structures import Gaussians
@@ -31,16 +32,12 @@ class GaussianSplatScatter(nn.Module):
                  eps2d: float = 0.3, alpha_min: float = 1 / 255, alpha_max: float = 0.99, t_min: float = 1e-4,
                  backend: str = "auto", check_values: bool = False, pc_range: Optional[Sequence[float]] = None):
         super().__init__()
-        if point_cloud_range is not None and pc_range is not None:
-            raise ValueError("give point_cloud_range or its alias pc_range, not both")
-        point_cloud_range = point_cloud_range if point_cloud_range is not None else pc_range
-        if point_cloud_range is None or len(point_cloud_range) != 6:
-            raise ValueError(f"point_cloud_range must have 6 values, got {point_cloud_range!r}")
+        pcr = resolve_point_cloud_range(point_cloud_range, pc_range)
         if len(output_shape) != 2:
             raise ValueError(f"output_shape must be (H, W), got {list(output_shape)}")
         self.in_channels = in_channels
         self.output_shape = (int(output_shape[0]), int(output_shape[1]))
-        pcr = [float(v) for v in point_cloud_range]
+        self.point_cloud_range = pcr
         self.bev_range = (pcr[0], pcr[1], pcr[3], pcr[4])
         self.splat_kwargs = dict(eps2d=eps2d, alpha_min=alpha_min, alpha_max=alpha_max, t_min=t_min,
                                  backend=backend, check_values=check_values)

@@ -4,6 +4,7 @@ from typing import Sequence, Tuple, Union
 import torch
 from torch import nn
 
+from rgd3d_plugin.models.layers import require_default
 from rgd3d_plugin.registry import MODELS
 
 
@@ -64,11 +65,17 @@ class Voxelization(nn.Module):
         point_cloud_range: [xmin, ymin, zmin, xmax, ymax, zmax]; the grid is round((max − min) / size).
         max_num_points: points kept per voxel (> 0; dynamic voxelization is not provided).
         max_voxels: an int, or (train, test) chosen by `self.training`.
+        deterministic: only True: the grouping above is deterministic (mmcv's faster non-deterministic
+            variant is not provided).
+        grid_shape: mmdet3d's alternative to voxel_size; only empty (give voxel_size).
     """
 
     def __init__(self, voxel_size: Sequence[float], point_cloud_range: Sequence[float], max_num_points: int,
-                 max_voxels: Union[int, Sequence[int]] = 20000):
+                 max_voxels: Union[int, Sequence[int]] = 20000, deterministic: bool = True,
+                 grid_shape: Sequence[int] = ()):
         super().__init__()
+        require_default("Voxelization", "deterministic", deterministic, True)
+        require_default("Voxelization", "grid_shape", grid_shape, (), "give voxel_size instead")
         if len(voxel_size) != 3 or len(point_cloud_range) != 6:
             raise ValueError(f"voxel_size needs 3 values and point_cloud_range 6, got {list(voxel_size)}, "
                              f"{list(point_cloud_range)}")
