@@ -1,11 +1,11 @@
 # The CPU demo (tools/demo.py): configs/rgd3d/rgd3d_vod.py shrunk to train in minutes on 2 CPU cores.
-# Same architecture, losses and decoding as the paper's VoD model (../shared/docs/official-implementation.md,
-# sections 2-6 and 10); what differs, and why (about 1/10 of the compute per frame):
+# Same architecture, losses and decoding as the paper's VoD model (docs/reference-implementation.md); what
+# differs, and why (about 1/10 of the compute per frame):
 # - BEV pixels of 0.4 m instead of 0.16 m (a 128 x 128 splat, head cells of 0.8 m);
 # - 32 Gaussian feature channels instead of 64; SECOND [32, 48, 64] with one block per stage instead of
 #   [64, 128, 256] with [3, 5, 5]; FPN 3 x 16; projection to 32; head convs 16 channels;
 # - the working initialisation (heatmap prior -2.19, small-normal head convs) and the BGL in metres, not the
-#   authors' no-op init and cell-unit quirk (spec 5.6, quirk 8), which slow a short training down;
+#   authors' no-op init and cell-unit BGL (ref §20, §18), which slow a short training down;
 # - a short schedule at 10x the learning rate, no validation during training (tools/demo.py evaluates with
 #   tools/test.py); tools/demo.py sets epochs, frames and a wall-clock budget.
 _base_ = ['../rgd3d/rgd3d_vod.py']
@@ -25,8 +25,7 @@ model = dict(
         in_channels=32, share_conv_channel=16,
         separate_head=dict(head_conv=16, init_cfg=dict(type='Normal', layer='Conv2d', std=0.01)),
         bbox_coder=dict(voxel_size=voxel_size[:2]), bgl_xy_in_cells=False),
-    train_cfg=dict(pts=dict(grid_size=grid_size, voxel_size=voxel_size)),
-    test_cfg=dict(pts=dict(voxel_size=voxel_size[:2])))
+    train_cfg=dict(pts=dict(grid_size=grid_size, voxel_size=voxel_size)))
 
 max_epochs = 12
 lr = 2e-3

@@ -161,7 +161,6 @@ def small_config_model(cfg_path, pc_range, voxel, grid, tasks=None, min_radius=N
         head.loss_gaussian.a = bgl_a
         head.bgl_xy_in_cells = False
     model.train_cfg.pts.update(point_cloud_range=pc_range, grid_size=grid, voxel_size=voxel)
-    model.test_cfg.pts.voxel_size = voxel[:2]
     model.authors_init = False
     torch.manual_seed(0)
     built = MODELS.build(model)

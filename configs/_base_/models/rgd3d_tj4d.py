@@ -1,15 +1,15 @@
-# RadarGaussianDet3D on TJ4DRadSet with the authors' values
-# (../shared/docs/official-implementation.md, the spec: sections 0, 2, 4, 5 and 10).
+# RadarGaussianDet3D on TJ4DRadSet with the authors' values (docs/reference-implementation.md,
+# ref §9-§20).
 # Dunder names stay local to this file (mmengine drops them), so they never clash with the dataset base.
 __point_cloud_range = [0, -39.68, -4, 69.12, 39.68, 2]
-__voxel_size = [0.16, 0.16, 6]  # BEV pixel; the z entry is unused (spec 0)
+__voxel_size = [0.16, 0.16, 6]  # BEV pixel; the z entry is unused
 __grid_size = [432, 496, 1]  # (x cells, y cells, z)
 __out_size_factor = 2  # the head works at 0.32 m cells, H = 248, W = 216
 
 model = dict(
     type='RadarGaussianDet3D',
     data_preprocessor=dict(type='Det3DDataPreprocessor'),
-    # spec 5.6: the authors' init_weights is a no-op (no -2.19 heatmap prior, no Kaiming initialisers).
+    # ref §20: the authors' init_weights is a no-op (no -2.19 heatmap prior, no Kaiming initialisers).
     authors_init=True,
     pts_voxel_encoder=dict(
         type='PointGaussianEncoder', in_channels=8, out_channels=64, point_cloud_range=__point_cloud_range,
@@ -36,17 +36,19 @@ model = dict(
         separate_head=dict(type='SeparateHead', init_bias=-2.19, final_kernel=3),
         loss_cls=dict(type='GaussianFocalLoss', reduction='mean'),
         loss_bbox=dict(type='L1Loss', reduction='mean', loss_weight=0.25),
-        # The authors' TJ4D config has no scale factors, i.e. a = 1 for every class (spec 5.4), although
+        # The authors' TJ4D config has no scale factors, i.e. a = 1 for every class (ref §17), although
         # the paper's text says a = 3 for Car and Truck (a=[3.0, 1.0, 1.0, 3.0] follows the text).
         loss_gaussian=dict(type='BoxGaussianLoss', a=1.0, loss_weight=1.0),
-        # spec 5.3 / 5.4, quirk 8: the authors' BGL takes the x, y offsets in 0.32 m cells.
+        # ref §18: the authors' BGL takes the x, y offsets in 0.32 m cells.
         bgl_xy_in_cells=True,
         norm_bbox=True),
     train_cfg=dict(pts=dict(
         point_cloud_range=__point_cloud_range, grid_size=__grid_size, voxel_size=__voxel_size,
         out_size_factor=__out_size_factor, dense_reg=1, gaussian_overlap=0.1, max_objs=500, min_radius=2,
         code_weights=[1.0] * 8)),
+    # ref §19: circle NMS on squared centre distances per task, at most 83 boxes each. score_threshold,
+    # post_center_limit_range and pre_max_size are the authors' values; behind the coder's equal score and
+    # range filters and its 350 candidates they change nothing here, and act when edited.
     test_cfg=dict(pts=dict(
-        post_center_limit_range=[-5, -45, -7, 75, 45, 5], max_per_img=500, max_pool_nms=False,
-        min_radius=[4, 0.3, 0.85, 12], score_threshold=0.1, out_size_factor=__out_size_factor,
-        voxel_size=__voxel_size[:2], nms_type='circle', pre_max_size=1000, post_max_size=83, nms_thr=0.2)))
+        nms_type='circle', min_radius=[4, 0.3, 0.85, 12], post_max_size=83, score_threshold=0.1,
+        post_center_limit_range=[-5, -45, -7, 75, 45, 5], pre_max_size=1000)))
