@@ -1,19 +1,24 @@
 """Greedy non-maximum suppression of score-sorted candidates, batched and on the tensors' device.
 
-Both variants build a [B, K, K] "too close" relation and run the same greedy pass: each round keeps, in
-every row at once, the best candidate still standing and removes what it suppresses, so min(K, post_max_size)
-rounds give the greedy answer truncated to post_max_size, with no host sync.
+Both variants run the same greedy pass: each round keeps, in every row at once, the best candidate still
+standing and removes the candidates it suppresses, so min(K, post_max_size) rounds give the greedy answer
+truncated to post_max_size, with no host sync. A round compares one candidate per row with the others, so
+the work is O(post_max_size K), never a K x K matrix of rotated overlaps.
 """
+from typing import Callable
+
 import torch
 
 from rgd3d_plugin.structures.rotated_overlap import radar_bev_iou
 
 
-def greedy_suppression(near: torch.Tensor, valid: torch.Tensor, post_max_size: int) -> torch.Tensor:
+def greedy_suppression(suppresses: Callable[[torch.Tensor], torch.Tensor], valid: torch.Tensor,
+                       post_max_size: int) -> torch.Tensor:
     """The greedy NMS pass.
 
     Args:
-        near: [B, K, K] bool, near[b, i, j]: a kept candidate i suppresses candidate j.
+        suppresses: maps the index [B, 1] of each row's kept candidate to the [B, K] bool mask of the
+            candidates it suppresses.
         valid: [B, K] bool candidates taking part (the others neither suppress nor are kept); each row is
             sorted by descending score.
         post_max_size: at most this many kept per row (the best ones).
@@ -25,15 +30,14 @@ def greedy_suppression(near: torch.Tensor, valid: torch.Tensor, post_max_size: i
     keep = torch.zeros_like(valid)
     if k == 0:
         return keep
-    near = near | torch.eye(k, dtype=torch.bool, device=valid.device)
     order = torch.arange(k, device=valid.device).expand(b, k)
     remaining = valid.clone()
     for _ in range(min(k, post_max_size)):
         picked = remaining.any(dim=1, keepdim=True)  # [B, 1]
         first = torch.where(remaining, order, k).min(dim=1, keepdim=True).values.clamp(max=k - 1)
-        keep |= (order == first) & picked
-        neighbours = near.gather(1, first.unsqueeze(-1).expand(b, 1, k)).squeeze(1)
-        remaining &= ~(neighbours & picked)
+        chosen = order == first
+        keep |= chosen & picked
+        remaining &= ~((suppresses(first) | chosen) & picked)
     return keep
 
 
@@ -60,8 +64,12 @@ def circle_nms(centers: torch.Tensor, valid: torch.Tensor, dist_thresh: float, p
         [B, K] bool mask of the kept candidates.
     """
     _check(centers, valid, 2, "centers")
-    near = (centers.unsqueeze(2) - centers.unsqueeze(1)).square().sum(-1) <= dist_thresh  # [B, K, K]
-    return greedy_suppression(near, valid, post_max_size)
+
+    def suppresses(first: torch.Tensor) -> torch.Tensor:
+        centre = centers.gather(1, first.unsqueeze(-1).expand(-1, 1, 2))  # [B, 1, 2]
+        return (centers - centre).square().sum(-1) <= dist_thresh
+
+    return greedy_suppression(suppresses, valid, post_max_size)
 
 
 def rotated_nms(boxes: torch.Tensor, valid: torch.Tensor, iou_thresh: float, post_max_size: int) -> torch.Tensor:
@@ -80,4 +88,9 @@ def rotated_nms(boxes: torch.Tensor, valid: torch.Tensor, iou_thresh: float, pos
         [B, K] bool mask of the kept candidates.
     """
     _check(boxes, valid, 5, "boxes")
-    return greedy_suppression(radar_bev_iou(boxes, boxes) >= iou_thresh, valid, post_max_size)
+
+    def suppresses(first: torch.Tensor) -> torch.Tensor:
+        box = boxes.gather(1, first.unsqueeze(-1).expand(-1, 1, 5))  # [B, 1, 5]
+        return radar_bev_iou(box, boxes).squeeze(1) >= iou_thresh
+
+    return greedy_suppression(suppresses, valid, post_max_size)
