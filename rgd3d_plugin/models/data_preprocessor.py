@@ -10,11 +10,10 @@ from rgd3d_plugin.registry import MODELS
 
 from .voxelization import Voxelization
 
-# mmdet3d's image and segmentation options: accepted at mmdet3d's defaults, which leave a points-only batch
-# untouched; this preprocessor handles no images.
+# mmdet3d's options for images, segmentation masks and box types: accepted at mmdet3d's defaults, which leave
+# a points-only batch untouched.
 _IMAGE_DEFAULTS = dict(mean=None, std=None, pad_size_divisor=1, pad_value=0, pad_mask=False, mask_pad_value=0,
-                       pad_seg=False, seg_pad_value=255, bgr_to_rgb=False, rgb_to_bgr=False, boxtype2tensor=True,
-                       batch_augments=None)
+                       pad_seg=False, seg_pad_value=255, bgr_to_rgb=False, rgb_to_bgr=False, batch_augments=None)
 
 
 @MODELS.register_module()
@@ -49,10 +48,11 @@ class Det3DDataPreprocessor(BaseDataPreprocessor):
         super().__init__(non_blocking=non_blocking)
         given = dict(mean=mean, std=std, pad_size_divisor=pad_size_divisor, pad_value=pad_value, pad_mask=pad_mask,
                      mask_pad_value=mask_pad_value, pad_seg=pad_seg, seg_pad_value=seg_pad_value,
-                     bgr_to_rgb=bgr_to_rgb, rgb_to_bgr=rgb_to_bgr, boxtype2tensor=boxtype2tensor,
-                     batch_augments=batch_augments)
+                     bgr_to_rgb=bgr_to_rgb, rgb_to_bgr=rgb_to_bgr, batch_augments=batch_augments)
         for name, default in _IMAGE_DEFAULTS.items():
             require_default("Det3DDataPreprocessor", name, given[name], default, "this preprocessor handles no images")
+        require_default("Det3DDataPreprocessor", "boxtype2tensor", boxtype2tensor, True,
+                        "the data samples' boxes are left as the pipeline packs them")
         require_default("Det3DDataPreprocessor", "voxel_type", voxel_type, "hard")
         require_default("Det3DDataPreprocessor", "batch_first", batch_first, True)
         require_default("Det3DDataPreprocessor", "max_voxels", max_voxels, None,

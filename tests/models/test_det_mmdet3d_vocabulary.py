@@ -243,6 +243,7 @@ REFUSED = [
     ("Det3DDataPreprocessor", dict(mean=[123.7, 116.3, 103.5]), "mean=.* is not supported, only None; this "
                                                                   "preprocessor handles no images"),
     ("Det3DDataPreprocessor", dict(voxel_type="dynamic"), "voxel_type='dynamic' is not supported, only 'hard'"),
+    ("Det3DDataPreprocessor", dict(boxtype2tensor=False), "boxtype2tensor=False is not supported, only True"),
     ("Det3DDataPreprocessor", dict(voxel=True, voxel_layer=dict(type="Voxelization", voxel_size=[1, 1, 1])),
      "voxel_layer holds Voxelization's arguments, not a type"),
     ("CenterHead", dict(tasks=[dict(num_class=1, class_names=["car"])], common_heads=dict(

@@ -97,6 +97,8 @@ def test_center_head_config_errors():
     head = CenterHead(in_channels=8, tasks=tasks, bbox_coder=coder)
     with pytest.raises(ValueError, match=r"x must have shape \[B, 8, H, W\]"):
         head(torch.randn(1, 4, 6, 6))
+    with pytest.raises(ValueError, match="x must be one feature map .* got 2 levels"):
+        head([torch.randn(1, 8, 6, 6)] * 2)
     with pytest.raises(ValueError, match="code_size = 9 needs a 'vel' branch"):
         CenterHead(in_channels=8, tasks=tasks, bbox_coder=dict(coder, code_size=9))
     with pytest.raises(ValueError, match="code_size must be 7 .* or 9"):

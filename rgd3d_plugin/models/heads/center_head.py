@@ -143,6 +143,8 @@ class CenterHead(BaseModule):
         {reg [B,2,H,W], height [B,1,H,W], dim [B,3,H,W], rot [B,2,H,W], (vel [B,2,H,W],)
         heatmap [B,num_class,H,W]}."""
         if isinstance(x, (list, tuple)):
+            if len(x) != 1:
+                raise ValueError(f"x must be one feature map (or a one-element list of it), got {len(x)} levels")
             x = x[0]
         if x.dim() != 4 or x.shape[1] != self.in_channels:
             raise ValueError(f"x must have shape [B, {self.in_channels}, H, W], got {tuple(x.shape)}")
