@@ -41,3 +41,26 @@ def test_build_info_reports_versions():
     assert info["compiled"], info
     assert info["cpu"] is True
     assert torch.__version__.startswith(info["built_with_torch"])
+
+
+def test_import_is_cheap_and_works_without_mmengine():
+    # Block mmengine (as in a deploy runtime that lacks it): the package and its ops
+    # still import, and importing the package alone loads neither torch nor mmengine.
+    code = (
+        "import sys, importlib.abc\n"
+        "import rgd3d_plugin\n"
+        "assert 'torch' not in sys.modules and 'mmengine' not in sys.modules, sorted(sys.modules)\n"
+        "class Block(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path, target=None):\n"
+        "        if name.split('.')[0] == 'mmengine': raise ImportError('mmengine blocked for the test')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "import rgd3d_plugin.ops as ops\n"
+        "assert ops.build_info()['compiled']\n"
+        "try:\n"
+        "    import mmengine.runner\n"
+        "except ImportError as e:\n"
+        "    assert 'blocked' in str(e)\n"
+        "else:\n"
+        "    raise AssertionError('mmengine was not blocked')\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

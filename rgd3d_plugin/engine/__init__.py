@@ -1,8 +1,7 @@
-"""Engine glue: checkpoint loading on torch >= 2.6, the project Runner, hooks and vis backends.
+"""Engine glue: the project Runner, its hooks and vis backends.
 
-Importing this package applies the checkpoint-loading fix (see `checkpoint_loading`).
+Safe checkpoint loading is installed by `import rgd3d_plugin` itself (`rgd3d_plugin.utils.checkpoint_loading`).
 """
-from rgd3d_plugin.engine import checkpoint_loading  # noqa: F401  (re-registers mmengine's local loader)
 from rgd3d_plugin.engine.hooks import EpochSeedHook, TrainTimeBudgetHook
 from rgd3d_plugin.engine.prediction_hook import PredictionPictureHook
 from rgd3d_plugin.engine.runner import RGD3DRunner

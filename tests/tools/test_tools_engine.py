@@ -10,12 +10,12 @@ from mmengine.runner.checkpoint import CheckpointLoader
 
 from rgd3d_plugin.engine import OptionalTensorboardVisBackend
 from rgd3d_plugin.engine.checkpoint_files import find_resumable_checkpoint, partial_name, publish
-from rgd3d_plugin.engine.checkpoint_loading import load_local_checkpoint
 from rgd3d_plugin.engine.cpu_distributed import init_cpu_process_group
 from rgd3d_plugin.engine.hooks import derive_seed, seed_everything
 
+
 def _mmengine_style_checkpoint():
-    # What mmengine writes: a HistoryBuffer and numpy objects, which weights_only=True rejects.
+    # What mmengine writes: a HistoryBuffer and numpy objects, which weights_only=True alone rejects.
     return dict(meta=dict(epoch=1, seed=np.int64(3)), state_dict=dict(w=torch.arange(3.0)),
                 message_hub=dict(log_scalars=dict(loss=HistoryBuffer([1.0, 2.0], [1, 1]))))
 
@@ -24,21 +24,11 @@ def test_mmengine_loader_reads_mmengine_checkpoints(tmp_path):
     path = tmp_path / "epoch_1.pth"
     torch.save(_mmengine_style_checkpoint(), path)
     with pytest.raises(Exception, match="(?i)weights_only"):
-        torch.load(path)  # the failure the fix exists for
+        torch.load(path)  # the failure the allow-list exists for
     ckpt = CheckpointLoader.load_checkpoint(str(path), map_location="cpu")
     assert ckpt["meta"]["seed"] == 3
     assert isinstance(ckpt["message_hub"]["log_scalars"]["loss"], HistoryBuffer)
     torch.testing.assert_close(ckpt["state_dict"]["w"], torch.arange(3.0))
-
-
-def test_loader_errors_name_the_file(tmp_path):
-    with pytest.raises(FileNotFoundError, match="missing.pth can not be found"):
-        load_local_checkpoint(str(tmp_path / "missing.pth"))
-    path = tmp_path / "cut.pth"
-    torch.save(_mmengine_style_checkpoint(), path)
-    path.write_bytes(path.read_bytes()[:40])
-    with pytest.raises(RuntimeError, match="cut.pth is not a readable torch checkpoint"):
-        load_local_checkpoint(str(path))
 
 
 def test_publish_replaces_atomically(tmp_path):

@@ -1,0 +1,62 @@
+"""Runs a function right after a given module has been imported, without importing it ourselves.
+
+`import rgd3d_plugin` must make mmengine load checkpoints safely, yet stay cheap and work where mmengine
+is absent: the checkpoint loader is installed when mmengine's checkpoint module is first imported (or at
+once, if it already is). A one-shot finder at the front of `sys.meta_path` wraps that module's loader
+(the finder and loader protocols of importlib: `find_spec`, `create_module`, `exec_module`).
+"""
+import importlib.util
+import sys
+from typing import Callable
+
+
+class _RunAfterLoader:
+    """Executes the module with its own loader, then calls `callback(module)`."""
+
+    def __init__(self, loader, callback: Callable) -> None:
+        self._loader = loader
+        self._callback = callback
+
+    def create_module(self, spec):
+        return self._loader.create_module(spec)
+
+    def exec_module(self, module) -> None:
+        self._loader.exec_module(module)
+        self._callback(module)
+
+    def __getattr__(self, name):  # get_source, is_package, ... of the wrapped loader
+        return getattr(self._loader, name)
+
+
+class _AfterImportFinder:
+    """Finds `name` with the other finders and wraps its loader; removes itself on first use."""
+
+    def __init__(self, name: str, callback: Callable) -> None:
+        self.name = name
+        self._callback = callback
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname != self.name:
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(fullname)
+        if spec is not None and spec.loader is not None:
+            spec.loader = _RunAfterLoader(spec.loader, self._callback)
+        return spec
+
+
+def call_after_import(name: str, callback: Callable) -> None:
+    """Calls `callback(module)` once `name` is imported: now if it already is, else right after its import.
+
+    A second registration for a name that is still awaited is ignored (the first callback runs).
+
+    Args:
+        name: the full module name, e.g. 'mmengine.runner.checkpoint'.
+        callback: called with the imported module.
+    """
+    module = sys.modules.get(name)
+    if module is not None:
+        callback(module)
+        return
+    if not any(isinstance(f, _AfterImportFinder) and f.name == name for f in sys.meta_path):
+        sys.meta_path.insert(0, _AfterImportFinder(name, callback))
