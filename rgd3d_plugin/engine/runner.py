@@ -13,7 +13,7 @@ from torch import nn
 
 from rgd3d_plugin.engine.checkpoint_files import find_resumable_checkpoint, partial_name, publish
 from rgd3d_plugin.engine.cpu_distributed import init_cpu_process_group
-from rgd3d_plugin.engine.hooks import EpochSeedHook
+from rgd3d_plugin.engine.seeding import EpochSeedHook
 from rgd3d_plugin.registry import RUNNERS
 
 

@@ -11,7 +11,7 @@ from mmengine.runner.checkpoint import CheckpointLoader
 from rgd3d_plugin.engine import OptionalTensorboardVisBackend
 from rgd3d_plugin.engine.checkpoint_files import find_resumable_checkpoint, partial_name, publish
 from rgd3d_plugin.engine.cpu_distributed import init_cpu_process_group
-from rgd3d_plugin.engine.hooks import derive_seed, seed_everything
+from rgd3d_plugin.engine.seeding import derive_seed, seed_everything
 
 
 def _mmengine_style_checkpoint():
@@ -94,7 +94,7 @@ def _fake_runner(**kw):
 
 
 def test_epoch_seed_hook_state_depends_only_on_seed_epoch_rank():
-    from rgd3d_plugin.engine.hooks import EpochSeedHook
+    from rgd3d_plugin.engine.seeding import EpochSeedHook
 
     hook = EpochSeedHook()
     runner = _fake_runner(epoch=3, num_workers=2)
@@ -110,31 +110,6 @@ def test_epoch_seed_hook_state_depends_only_on_seed_epoch_rank():
     assert torch.equal(w1, torch.rand(2))
     hook.before_train_epoch(_fake_runner(epoch=4))
     assert not np.array_equal(np.random.rand(3), drawn)
-
-
-def test_time_budget_hook_stops_before_an_epoch_that_would_overrun(monkeypatch):
-    from rgd3d_plugin.engine import hooks
-
-    clock = [100.0]
-    monkeypatch.setattr(hooks.time, "perf_counter", lambda: clock[0])
-    hook = hooks.TrainTimeBudgetHook(max_seconds=100)
-    runner = _fake_runner(max_epochs=10)
-    hook.before_train(runner)
-    for epoch, now in enumerate((130.0, 160.0)):  # 30 s per epoch: 60 + 30 <= 100 goes on
-        clock[0], runner.epoch = now, epoch
-        hook.after_train_epoch(runner)
-        assert not runner.train_loop.stop_training
-    clock[0], runner.epoch = 190.0, 2  # 90 + 30 > 100: stop after this epoch
-    hook.after_train_epoch(runner)
-    assert runner.train_loop.stop_training
-    last = _fake_runner(max_epochs=1)
-    hook2 = hooks.TrainTimeBudgetHook(max_seconds=1)
-    hook2.before_train(last)
-    clock[0] = 1e6
-    hook2.after_train_epoch(last)  # the last epoch: nothing to stop
-    assert not last.train_loop.stop_training
-    with pytest.raises(ValueError, match="max_seconds must be positive"):
-        hooks.TrainTimeBudgetHook(0)
 
 
 def test_metric_tables_layout():

@@ -1,6 +1,5 @@
-"""Training hooks of the project."""
+"""Per-epoch seeding: the random state of epoch e depends only on (seed, e), so a resumed run repeats."""
 import random
-import time
 from functools import partial
 
 import numpy as np
@@ -57,37 +56,3 @@ class EpochSeedHook(Hook):
                 self._warned = True
             return
         loader.worker_init_fn = partial(_seed_worker, epoch_seed=epoch_seed, rank=runner.rank)
-
-
-@HOOKS.register_module()
-class TrainTimeBudgetHook(Hook):
-    """Ends training after the epoch when one more epoch would overrun a wall-clock budget.
-
-    The demo's guarantee of finishing in 15 minutes on an unknown CPU: a slower machine trains fewer
-    epochs (the log says so) instead of overrunning. The checkpoint of the last finished epoch remains.
-
-    Args:
-        max_seconds: training budget in seconds (from the start of the first epoch).
-    """
-
-    priority = "LOW"
-
-    def __init__(self, max_seconds: float) -> None:
-        if not max_seconds > 0:
-            raise ValueError(f"max_seconds must be positive, got {max_seconds}")
-        self.max_seconds = float(max_seconds)
-        self._start = 0.0
-        self._epochs = 0  # finished in this process (a resumed run counts from its resume)
-
-    def before_train(self, runner) -> None:
-        self._start = time.perf_counter()
-
-    def after_train_epoch(self, runner) -> None:
-        self._epochs += 1
-        elapsed = time.perf_counter() - self._start
-        per_epoch = elapsed / self._epochs
-        if elapsed + per_epoch > self.max_seconds and runner.epoch + 1 < runner.max_epochs:
-            runner.train_loop.stop_training = True
-            print_log(f"TrainTimeBudgetHook: {elapsed:.0f} s used of {self.max_seconds:.0f} s and an epoch takes "
-                      f"{per_epoch:.0f} s: stopping after epoch {runner.epoch + 1} of {runner.max_epochs}",
-                      logger="current", level=30)
