@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Distributed training on one machine: bash tools/dist_train.sh CONFIG NUM_PROCS [train.py args ...]
-# One process per GPU (NCCL), or NUM_PROCS CPU processes (gloo) when there is no GPU.
+# One process per GPU (NCCL), or NUM_PROCS CPU processes (gloo) when there is no GPU. torchrun gives each
+# process one OpenMP thread unless OMP_NUM_THREADS is set.
 # NNODES, NODE_RANK, MASTER_ADDR and PORT extend it to several machines (run it on each).
 set -euo pipefail
 if [ "$#" -lt 2 ]; then
@@ -16,6 +17,9 @@ PORT=${PORT:-29500}
 MASTER_ADDR=${MASTER_ADDR:-127.0.0.1}
 REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export PYTHONPATH="$REPO_ROOT${PYTHONPATH:+:$PYTHONPATH}"
+# The OpenMP thread policy (rgd3d_plugin/utils/threads.py), exported before torch is imported.
+THREAD_POLICY="$(python -m rgd3d_plugin.utils.threads)"
+eval "$THREAD_POLICY"
 exec python -m torch.distributed.run \
   --nnodes="$NNODES" --node_rank="$NODE_RANK" --master_addr="$MASTER_ADDR" \
   --nproc_per_node="$NPROCS" --master_port="$PORT" \

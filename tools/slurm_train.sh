@@ -18,6 +18,9 @@ CPUS_PER_TASK=${CPUS_PER_TASK:-5}
 SRUN_ARGS=${SRUN_ARGS:-}
 REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export PYTHONPATH="$REPO_ROOT${PYTHONPATH:+:$PYTHONPATH}"
+# The OpenMP thread policy (rgd3d_plugin/utils/threads.py), exported before torch is imported.
+THREAD_POLICY="$(python -m rgd3d_plugin.utils.threads)"
+eval "$THREAD_POLICY"
 if [ "$GPUS" -gt 0 ]; then
   RESOURCES=(--gres="gpu:$GPUS_PER_NODE" --ntasks="$GPUS" --ntasks-per-node="$GPUS_PER_NODE")
 else

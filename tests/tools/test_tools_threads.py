@@ -1,0 +1,189 @@
+"""The OpenMP thread policy (environment, re-exec before torch) and the training-time thread tuning."""
+import os
+import pathlib
+import subprocess
+import sys
+from types import SimpleNamespace
+from unittest import mock
+
+import pytest
+import torch
+from mmengine.config import Config
+
+from rgd3d_plugin.engine import RGD3DRunner, thread_tuning
+from rgd3d_plugin.engine.thread_tuning import AdaptiveThreadsHook, ThreadCountSearch, thread_candidates
+from rgd3d_plugin.utils.threads import THREADS_ENV, shell_exports, thread_count_is_adaptive, thread_policy_env
+
+_POLICY_VARS = ("OMP_NUM_THREADS", "OMP_WAIT_POLICY", "GOMP_SPINCOUNT", THREADS_ENV)
+TOY = pathlib.Path(__file__).resolve().parent / "configs" / "toy_runtime.py"
+
+
+@pytest.mark.parametrize("env, added", [
+    ({}, {"GOMP_SPINCOUNT": "10000"}),
+    ({"OMP_NUM_THREADS": "2"}, {"GOMP_SPINCOUNT": "10000"}),
+    ({"OMP_NUM_THREADS": "1"}, {}),  # one thread never waits for another
+    ({"OMP_WAIT_POLICY": "PASSIVE"}, {}),  # the user's wait policy is kept
+    ({"GOMP_SPINCOUNT": "300000"}, {}),
+    ({THREADS_ENV: "3"}, {"OMP_NUM_THREADS": "3", "GOMP_SPINCOUNT": "10000"}),
+    ({THREADS_ENV: "1"}, {"OMP_NUM_THREADS": "1"}),
+    ({THREADS_ENV: "4", "OMP_NUM_THREADS": "2"}, {"GOMP_SPINCOUNT": "10000"}),  # OMP_NUM_THREADS wins
+    ({THREADS_ENV: "off"}, {}),
+    ({THREADS_ENV: " Auto "}, {"GOMP_SPINCOUNT": "10000"}),
+])
+def test_policy_completes_the_environment_and_keeps_the_users_settings(env, added):
+    assert thread_policy_env(env) == added
+
+
+def test_policy_bad_project_variable_and_adaptivity():
+    with pytest.raises(ValueError, match=rf"{THREADS_ENV}='two': expected 'auto', 'off' or a positive thread count"):
+        thread_policy_env({THREADS_ENV: "two"})
+    with pytest.raises(ValueError, match=rf"{THREADS_ENV}='0'"):
+        thread_policy_env({THREADS_ENV: "0"})
+    assert thread_count_is_adaptive({}) and thread_count_is_adaptive({THREADS_ENV: "auto"})
+    assert not thread_count_is_adaptive({"OMP_NUM_THREADS": "2"})
+    assert not thread_count_is_adaptive({THREADS_ENV: "2"}) and not thread_count_is_adaptive({THREADS_ENV: "off"})
+    assert shell_exports({}) == "export GOMP_SPINCOUNT=10000\n"
+    assert shell_exports({THREADS_ENV: "2"}) == "export OMP_NUM_THREADS=2\nexport GOMP_SPINCOUNT=10000\n"
+
+
+def _clean_env(**extra):
+    env = {k: v for k, v in os.environ.items() if k not in _POLICY_VARS}
+    env.update(extra)
+    return env
+
+
+def test_a_tool_that_imported_torch_reexecutes_once_with_the_policy():
+    code = ("import os, sys, torch\n"
+            "print('start', os.environ.get('GOMP_SPINCOUNT'), flush=True)\n"
+            "from rgd3d_plugin.utils.threads import apply_thread_policy\n"
+            "apply_thread_policy()\n"
+            "print('running', os.environ['GOMP_SPINCOUNT'], sys.argv[1:])\n")
+    proc = subprocess.run([sys.executable, "-u", "-c", code, "a", "--b"], env=_clean_env(), capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    # The first start had no policy and torch loaded: one re-exec with the same arguments; then it runs.
+    assert proc.stdout.splitlines() == ["start None", "start 10000", "running 10000 ['a', '--b']"]
+
+
+def test_without_torch_loaded_the_policy_applies_in_place():
+    code = ("import os, sys\n"
+            "from rgd3d_plugin.utils.threads import apply_thread_policy\n"
+            "apply_thread_policy()\n"
+            "assert 'torch' not in sys.modules\n"
+            "print(os.environ['GOMP_SPINCOUNT'], os.environ.get('OMP_NUM_THREADS'))\n")
+    for env, want in ((_clean_env(), "10000 None"), (_clean_env(**{THREADS_ENV: "2"}), "10000 2")):
+        proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0 and proc.stdout.strip() == want, proc.stderr
+
+
+def test_shell_form_for_the_entry_points():
+    run = [sys.executable, "-m", "rgd3d_plugin.utils.threads"]
+    proc = subprocess.run(run, env=_clean_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout == "export GOMP_SPINCOUNT=10000\n"
+    proc = subprocess.run(run, env=_clean_env(OMP_NUM_THREADS="1"), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout == ""
+    proc = subprocess.run(run, env=_clean_env(**{THREADS_ENV: "-1"}), capture_output=True, text=True, timeout=60)
+    assert proc.returncode != 0 and f"{THREADS_ENV}='-1'" in proc.stderr
+
+
+def test_thread_candidates():
+    assert thread_candidates(2) == [2, 1]
+    assert thread_candidates(16) == [16, 8, 4, 2, 1]
+    assert thread_candidates(6) == [6, 3, 1]
+    assert thread_candidates(1) == [1]
+
+
+def _drive(search, seconds_at, iterations):
+    """Runs `iterations` iterations; `seconds_at(threads, i)` is the time of iteration i at that count."""
+    used, lines = [], []
+    for i in range(iterations):
+        threads = search.threads()
+        used.append(threads)
+        line = search.record(seconds_at(threads, i))
+        if line:
+            lines.append((i, line))
+    return used, lines
+
+
+def test_search_probes_each_count_and_keeps_the_fastest():
+    search = ThreadCountSearch([2, 1], probe_iters=2, interval=5, warmup_iters=1)
+    idle = {2: 0.15, 1: 0.25}
+    used, lines = _drive(search, lambda t, i: idle[t], 1 + 4)
+    assert used == [2, 2, 2, 1, 1]  # warm-up, then 2 iterations at 2 threads, 2 at 1
+    assert search.chosen == 2 and lines == [(4, "2 thread(s) (median iteration time at 2: 0.150 s, 1: 0.250 s)")]
+    used, _ = _drive(search, lambda t, i: idle[t], 5)
+    assert used == [2] * 5  # the interval at the choice
+
+
+def test_search_follows_a_change_of_load():
+    search = ThreadCountSearch([2, 1], probe_iters=3, interval=10, warmup_iters=0)
+    # Idle for 30 iterations, then another job takes a core: two threads become slower than one.
+    def seconds(threads, i):
+        return {2: 0.15, 1: 0.25}[threads] if i < 30 else {2: 0.62, 1: 0.25}[threads]
+
+    used, lines = _drive(search, seconds, 80)
+    assert search.chosen == 1
+    assert lines[0][1].startswith("2 thread(s)") and lines[-1][1].startswith("1 thread(s)")
+    assert lines[-1][0] < 30 + 10 + 2 * 3 + 1  # decided within one interval and one round of the change
+    assert used[-10:] == [1] * 10
+
+
+def test_search_keeps_its_choice_within_min_gain():
+    search = ThreadCountSearch([2, 1], probe_iters=2, interval=3, warmup_iters=0, min_gain=0.1)
+    _drive(search, lambda t, i: {2: 1.0, 1: 0.95}[t], 20)  # 5 % faster: not worth a change
+    assert search.chosen == 2
+
+
+def test_search_rejects_bad_settings():
+    with pytest.raises(ValueError, match=r"at least two distinct thread counts, got \[2\]"):
+        ThreadCountSearch([2])
+    with pytest.raises(ValueError, match="probe_iters must be an integer >= 1, got 0"):
+        ThreadCountSearch([2, 1], probe_iters=0)
+    with pytest.raises(ValueError, match=r"min_gain must lie in \[0, 1\), got 1.5"):
+        ThreadCountSearch([2, 1], min_gain=1.5)
+    with pytest.raises(ValueError, match="interval must be an integer >= 1"):
+        AdaptiveThreadsHook(interval=0)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'threads'"):
+        AdaptiveThreadsHook(threads=2)
+
+
+def test_hook_sets_threads_per_iteration_and_restores_them():
+    calls, clock = [], [0.0]
+    costs = {2: 0.6, 1: 0.25}  # a loaded machine
+    runner = SimpleNamespace(iter=0)
+    with mock.patch.object(thread_tuning.torch, "get_num_threads", lambda: 2), \
+            mock.patch.object(thread_tuning.torch, "set_num_threads", calls.append), \
+            mock.patch.object(thread_tuning.time, "perf_counter", lambda: clock[0]), \
+            mock.patch.object(thread_tuning, "print_log") as log:
+        hook = AdaptiveThreadsHook(probe_iters=2, interval=4, warmup_iters=1)
+        hook.before_train(runner)
+        for i in range(10):
+            runner.iter = i
+            hook.before_train_iter(runner, i)
+            clock[0] += costs[calls[-1]]
+            hook.after_train_iter(runner, i)
+        hook.after_train(runner)
+    assert calls == [2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 2]  # probe 2, probe 1, then 1; restored to 2 at the end
+    assert "from iteration 6, 1 thread(s)" in log.call_args.args[0]
+
+
+@pytest.mark.parametrize("env, deterministic, tuned", [
+    ({}, False, True),
+    ({"OMP_NUM_THREADS": "2"}, False, False),  # the user fixed the count
+    ({THREADS_ENV: "1"}, False, False),
+    ({}, True, False),  # results may depend on the thread count
+])
+def test_runner_tunes_threads_only_where_the_count_is_free(tmp_path, monkeypatch, env, deterministic, tuned):
+    for name in _POLICY_VARS:
+        monkeypatch.delenv(name, raising=False)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    cfg = Config.fromfile(TOY)
+    cfg.merge_from_dict(dict(work_dir=str(tmp_path), experiment_name=tmp_path.name,
+                             randomness=dict(seed=0, deterministic=deterministic)))
+    try:
+        runner = RGD3DRunner.from_cfg(cfg)
+    finally:
+        torch.use_deterministic_algorithms(False)  # set_randomness changes it for the whole process
+    names = [type(hook).__name__ for hook in runner.hooks]
+    assert ("AdaptiveThreadsHook" in names) == tuned and "EpochSeedHook" in names
