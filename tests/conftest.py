@@ -1,12 +1,13 @@
 """Shared test fixtures and markers."""
-import os
 import pathlib
 
 import pytest
 import torch
 
+from rgd3d_plugin.utils.shared_data import SHARED_DATA_ENV, shared_data_dir
+
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
-SHARED_DATA = pathlib.Path(os.environ.get("RGD3D_SHARED_DATA", REPO_ROOT.parent / "shared" / "data"))
+SHARED_DATA = shared_data_dir(REPO_ROOT)
 
 
 def pytest_collection_modifyitems(config, items):
@@ -19,9 +20,9 @@ def pytest_collection_modifyitems(config, items):
 
 @pytest.fixture(scope="session")
 def shared_data() -> pathlib.Path:
-    """../shared/data, or a skip with a clear message when it is absent."""
+    """../shared/data (or $RGD3D_SHARED_DATA), or a skip with a clear message when it is absent."""
     if not SHARED_DATA.is_dir():
-        pytest.skip(f"real sample frames not found at {SHARED_DATA} (set RGD3D_SHARED_DATA)")
+        pytest.skip(f"real sample frames not found at {SHARED_DATA} (set {SHARED_DATA_ENV})")
     return SHARED_DATA
 
 

@@ -7,10 +7,14 @@ Then prepare it like the real dataset: python tools/create_data.py vod --root-pa
 (see docs/datasets.md for the layout and how its statistics compare with the real frames).
 """
 import argparse
+import pathlib
 import sys
 import time
 
 from rgd3d_plugin.datasets.synthetic import generate_dataset
+from rgd3d_plugin.utils.shared_data import shared_data_dir
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -23,6 +27,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help="VoD: scans accumulated per cloud (5 writes radar/ and radar_5_scans/)")
     parser.add_argument("--val-fraction", type=float, default=0.2,
                         help="share of frames in the held-out split (VoD val, TJ4D test)")
+    parser.add_argument("--shared-data", type=pathlib.Path, default=shared_data_dir(REPO),
+                        help="the real sample frames, whose calibration file every frame copies (default "
+                             "$RGD3D_SHARED_DATA, else ../shared/data beside the repository; absent: the same "
+                             "numbers, typed)")
     return parser.parse_args(argv)
 
 
@@ -31,7 +39,7 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     try:
         summary = generate_dataset(args.format, args.out, args.frames, args.seed, args.radar_scans,
-                                   args.val_fraction)
+                                   args.val_fraction, shared_data=args.shared_data)
     except (ValueError, TypeError) as e:
         print(f"make_synthetic.py: error: {e}", file=sys.stderr)
         return 2

@@ -1,18 +1,17 @@
 """The calibration every synthetic frame carries: the real sample file's text, and its matrices.
 
-The file is read from ../shared/data at generation time (so the files are byte copies of the real
-ones); where that folder is absent, the same numbers typed below are written in the same line layout.
+The file is read from the shared data folder (`rgd3d_plugin.utils.shared_data`) at generation time (so
+the files are byte copies of the real ones); where that folder is absent, the same numbers typed below
+are written in the same line layout.
 """
-import os
 import pathlib
 from typing import Dict, Optional, Tuple
 
 import numpy as np
 
+from ...utils.shared_data import shared_data_dir
 from ..kitti_io import read_calib
 from .profiles import DatasetProfile
-
-_REPO_ROOT = pathlib.Path(__file__).resolve().parents[3]
 
 # The values of ../shared/data/vod_example/radar/training/calib/00549.txt (identical in all 3 frames).
 _VOD_P = [1495.468642, 0.0, 961.272442, 0.0, 0.0, 1495.468642, 624.89592, 0.0, 0.0, 0.0, 1.0, 0.0]
@@ -31,11 +30,6 @@ _FALLBACK = {
     "tj4d": [("P0", _ZEROS), ("P1", _ZEROS), ("P2", _TJ4D_P), ("P3", _ZEROS), ("R0_rect", _IDENTITY),
              ("Tr_velo_to_cam", _TJ4D_TR), ("Tr_imu_to_cam", _TJ4D_TR)],
 }
-
-
-def default_shared_data() -> pathlib.Path:
-    """../shared/data beside the repository, or $RGD3D_SHARED_DATA (as tests/conftest.py)."""
-    return pathlib.Path(os.environ.get("RGD3D_SHARED_DATA", _REPO_ROOT.parent / "shared" / "data"))
 
 
 def fallback_calib_text(profile: DatasetProfile) -> str:
@@ -61,13 +55,14 @@ def load_calibration(profile: DatasetProfile, shared_data: Optional[pathlib.Path
 
     Args:
         profile: the dataset profile (its `calib_sample` names the real file).
-        shared_data: the real sample folder; default `default_shared_data()`.
+        shared_data: the real sample folder; default `shared_data_dir()` ($RGD3D_SHARED_DATA, else
+            ../shared/data from the current directory).
 
     Returns:
         (content, calib): the real file's bytes (line endings included: TJ4D's are CRLF) and its
         matrices (read with `kitti_io.read_calib`) when it exists, else the typed fallback's.
     """
-    path = pathlib.Path(shared_data or default_shared_data()) / profile.calib_sample
+    path = pathlib.Path(shared_data or shared_data_dir()) / profile.calib_sample
     if path.is_file():
         return path.read_bytes(), read_calib(str(path))
     return fallback_calib_text(profile).encode(), _typed_matrices(profile)

@@ -70,7 +70,8 @@ def generate_dataset(fmt: str, out_dir, num_frames: int, seed: int, radar_scans:
         seed: non-negative seed; frame i depends only on (seed, i).
         radar_scans: scans accumulated per cloud (VoD 1, 3 or 5; TJ4D 1).
         val_fraction: share of the frames in the held-out split (VoD val, TJ4D test).
-        shared_data: the real sample folder the calibration is copied from (default ../shared/data).
+        shared_data: the real sample folder the calibration is copied from (default
+            `rgd3d_plugin.utils.shared_data.shared_data_dir()`).
         noise: scale of the position noise.
 
     Returns:
