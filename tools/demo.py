@@ -5,31 +5,35 @@
 Steps, all under the work dir:
 1. a synthetic View-of-Delft train/val set at 5-scan density (tools/make_synthetic.py);
 2. its info files and FOV-cropped points (tools/create_data.py);
-3. training of configs/demo/rgd3d_demo.py on the CPU (tools/train.py), within a wall-clock budget;
+3. training of configs/demo/rgd3d_demo.py on the CPU (tools/train.py), planned to a wall-clock budget
+   (TrainTimeBudgetHook: as many epochs as fit, the learning-rate schedule fitted to them);
 4. evaluation with the VoD protocol (tools/test.py): entire-area and driving-corridor tables printed,
    the evaluator's output dict in metrics.json, KITTI result files in kitti/;
 5. BEV pictures (and camera projections) of the trained model on the three real VoD frames of
-   ../shared/data/vod_example when present, else on synthetic val frames (tools/visualize.py).
-The full run takes at most 15 minutes on 2 CPU cores and must reach Car 3D AP >= 50 (entire area) on the
-synthetic val set; `--quick` runs the same steps on a smaller budget (a couple of minutes, for CI).
+   ../shared/data/vod_example ($RGD3D_SHARED_DATA) when present, else on synthetic val frames
+   (tools/visualize.py).
+The full run takes at most 15 minutes on 2 CPU cores, idle or shared with another job, and must reach
+Car 3D AP >= 50 (entire area) on the synthetic val set; `--quick` runs the same steps on a smaller budget
+(a couple of minutes, for CI). The steps run under the OpenMP thread policy of rgd3d_plugin.utils.threads.
 """
 import argparse
 import json
-import os
 import os.path as osp
 import subprocess
 import sys
 import time
 
+from rgd3d_plugin.utils.shared_data import shared_data_dir
+from rgd3d_plugin.utils.threads import apply_thread_policy
+
 REPO = osp.dirname(osp.dirname(osp.abspath(__file__)))
 CONFIG = osp.join(REPO, "configs", "demo", "rgd3d_demo.py")
 PILLAR_CONFIG = osp.join(REPO, "configs", "demo", "pillar_demo.py")
-SHARED_VOD = os.environ.get("RGD3D_SHARED_DATA", osp.join(osp.dirname(REPO), "shared", "data"))
 CAR_AP_KEY = "vod/entire_area/Car_3d"
 CAR_AP_TARGET = 50.0
 
-# frames: synthetic labelled frames (a fifth are val); epochs and train_budget_s: the schedule and the
-# wall-clock cap of the training step (the rest of the 15 minutes goes to the other steps).
+# frames: synthetic labelled frames (a fifth are val); epochs and train_budget_s: the most epochs, and the
+# wall-clock budget the training step is planned to (the rest of the 15 minutes goes to the other steps).
 MODES = dict(full=dict(frames=600, epochs=10, train_budget_s=600),
              quick=dict(frames=60, epochs=2, train_budget_s=90))
 
@@ -37,8 +41,7 @@ MODES = dict(full=dict(frames=600, epochs=10, train_budget_s=600),
 def run(step: str, args) -> None:
     """Runs one tool as a subprocess (the same commands a user types), failing loudly."""
     print(f"\n==> {step}: {' '.join(args)}", flush=True)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (REPO, os.environ.get("PYTHONPATH")) if p))
-    subprocess.run([sys.executable, *args], check=True, env=env, cwd=REPO)
+    subprocess.run([sys.executable, *args], check=True, cwd=REPO)
 
 
 def data_roots(root: str, ann_file: str = None) -> list:
@@ -56,7 +59,8 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="the same steps on a small budget (CI)")
     parser.add_argument("--work-dir", default=osp.join(REPO, "work_dirs", "demo"))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--train-budget", type=float, help="training wall-clock cap in seconds (default: the mode's)")
+    parser.add_argument("--train-budget", type=float,
+                        help="training wall-clock budget in seconds (default: the mode's)")
     args = parser.parse_args(argv)
     mode = dict(MODES["quick" if args.quick else "full"])
     if args.train_budget is not None:
@@ -81,7 +85,7 @@ def main(argv=None) -> int:
         [osp.join(REPO, "tools", "test.py"), CONFIG, checkpoint, "--work-dir", osp.join(wd, "test"), "--out", wd,
          "--cfg-options", *data_roots(data)])
 
-    real = osp.join(SHARED_VOD, "vod_example")
+    real = osp.join(shared_data_dir(REPO), "vod_example")
     pictures = osp.join(wd, "pictures")
     if osp.isdir(real):
         prepared = osp.join(wd, "data", "vod_example")
@@ -91,7 +95,7 @@ def main(argv=None) -> int:
         image_dir = osp.join(real, "radar", "training", "image_2")
         what = "the three real VoD frames"
     else:
-        frames_opts, image_dir, what = data_roots(data), None, "synthetic val frames (no ../shared/data)"
+        frames_opts, image_dir, what = data_roots(data), None, f"synthetic val frames (no {real})"
     run(f"5/5 pictures of {what}",
         [osp.join(REPO, "tools", "visualize.py"), CONFIG, checkpoint, "--out-dir", pictures, "--max-frames", "3",
          "--pillar-config", PILLAR_CONFIG, *(["--image-dir", image_dir] if image_dir else []),
@@ -109,4 +113,5 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
+    apply_thread_policy()
     sys.exit(main())

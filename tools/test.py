@@ -1,11 +1,12 @@
 """Evaluate a checkpoint on a config's test set (mmdet3d's command line).
 
     python tools/test.py CONFIG CHECKPOINT [--work-dir DIR] [--out DIR] [--show-dir DIR] [--score-thr T]
-                         [--cfg-options k=v ...] [--launcher none|pytorch|slurm]
+                         [--cfg-options k=v ...] [--launcher none|pytorch|slurm] [--allow-unsafe-checkpoints]
 
 `--out DIR` writes DIR/metrics.json (the evaluator's output dict) and DIR/kitti/<frame>.txt (the KITTI
 result files the evaluator scored); `--show-dir DIR` writes DIR/<frame>_bev.png. With a launcher, every
-rank evaluates its share and the metric collects the results on rank 0.
+rank evaluates its share and the metric collects the results on rank 0. The checkpoint is loaded with
+`weights_only=True` and mmengine's and numpy's types only (docs/reliability.md, "Security").
 """
 import argparse
 import inspect
@@ -15,30 +16,24 @@ import numbers
 import os
 import os.path as osp
 
-from mmengine.config import Config, DictAction
+from mmengine.config import Config
 from mmengine.dist import is_main_process
 from mmengine.logging import print_log
 
-from rgd3d_plugin.engine import RGD3DRunner
 from rgd3d_plugin.engine.metrics_table import format_metric_tables
-from rgd3d_plugin.registry import RUNNERS
+from rgd3d_plugin.engine.tool_args import add_run_arguments, build_runner, load_run_config, parse_run_arguments
+from rgd3d_plugin.utils.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description="Test (evaluate) a 3D detector (rgd3d_plugin)")
     parser.add_argument("config", help="test config file path")
     parser.add_argument("checkpoint", help="checkpoint file")
-    parser.add_argument("--work-dir", help="where the test log goes (default work_dirs/<config name>)")
     parser.add_argument("--out", help="folder for metrics.json and KITTI result files (kitti/<frame>.txt)")
     parser.add_argument("--show-dir", help="folder for BEV pictures of every test frame")
     parser.add_argument("--score-thr", type=float, default=0.1, help="lowest score drawn in pictures")
-    parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
-                        help="override config entries, e.g. test_dataloader.dataset.data_root=DIR")
-    parser.add_argument("--launcher", choices=["none", "pytorch", "slurm"], default="none")
-    parser.add_argument("--local-rank", "--local_rank", type=int, default=0, help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
-    os.environ.setdefault("LOCAL_RANK", str(args.local_rank))
-    return args
+    add_run_arguments(parser, "test_dataloader.dataset.data_root=DIR")
+    return parse_run_arguments(parser, argv)
 
 
 def route_kitti_results(cfg: Config, result_dir: str) -> None:
@@ -55,16 +50,9 @@ def route_kitti_results(cfg: Config, result_dir: str) -> None:
 
 
 def build_config(args: argparse.Namespace) -> Config:
-    for path, what in ((args.config, "config"), (args.checkpoint, "checkpoint")):
-        if not osp.isfile(path):
-            raise FileNotFoundError(f"{what} {path} does not exist")
-    cfg = Config.fromfile(args.config)
-    cfg.merge_from_dict(args.cfg_options)
-    cfg.launcher = args.launcher
-    if args.work_dir is not None:
-        cfg.work_dir = args.work_dir
-    elif cfg.get("work_dir") is None:
-        cfg.work_dir = osp.join("./work_dirs", osp.splitext(osp.basename(args.config))[0])
+    cfg = load_run_config(args)
+    if not osp.isfile(args.checkpoint):
+        raise FileNotFoundError(f"checkpoint {args.checkpoint} does not exist")
     cfg.load_from = args.checkpoint
     cfg.resume = False
     if args.out:
@@ -78,9 +66,7 @@ def build_config(args: argparse.Namespace) -> Config:
 
 def main(argv=None) -> dict:
     args = parse_args(argv)
-    cfg = build_config(args)
-    runner = RUNNERS.build(cfg) if "runner_type" in cfg else RGD3DRunner.from_cfg(cfg)
-    metrics = runner.test()
+    metrics = build_runner(build_config(args)).test()
     if is_main_process():
         print(format_metric_tables(metrics))
         if args.out:
@@ -92,4 +78,5 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
+    apply_thread_policy()
     main()

@@ -2,52 +2,38 @@
 
     python tools/train.py CONFIG [--work-dir DIR] [--resume [CKPT]] [--amp] [--cfg-options k=v ...]
                           [--launcher none|pytorch|slurm] [--seed S] [--deterministic]
+                          [--allow-unsafe-checkpoints]
 
 `--resume` alone continues from the newest complete checkpoint in the work dir; `--resume CKPT` from that
-file. Distributed: tools/dist_train.sh (torchrun) or tools/slurm_train.sh.
+file. Distributed: tools/dist_train.sh (torchrun) or tools/slurm_train.sh. The OpenMP thread policy of
+rgd3d_plugin.utils.threads applies (docs/benchmarks.md).
 """
 import argparse
-import os
 import os.path as osp
 
 import torch
-from mmengine.config import Config, DictAction
+from mmengine.config import Config
 
-from rgd3d_plugin.engine import RGD3DRunner
-from rgd3d_plugin.registry import RUNNERS
+from rgd3d_plugin.engine.tool_args import add_run_arguments, build_runner, load_run_config, parse_run_arguments
+from rgd3d_plugin.utils.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description="Train a 3D detector (rgd3d_plugin)")
     parser.add_argument("config", help="train config file path")
-    parser.add_argument("--work-dir", help="where logs and checkpoints go (default work_dirs/<config name>)")
     parser.add_argument("--resume", nargs="?", const="auto", default=None, metavar="CKPT",
                         help="resume from CKPT, or from the newest checkpoint in the work dir if no path")
     parser.add_argument("--amp", action="store_true", help="mixed-precision training (needs a GPU)")
-    parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
-                        help="override config entries, e.g. train_cfg.max_epochs=2")
-    parser.add_argument("--launcher", choices=["none", "pytorch", "slurm"], default="none")
     parser.add_argument("--seed", type=int, default=None, help="random seed (overrides randomness.seed)")
     parser.add_argument("--deterministic", action="store_true",
                         help="deterministic algorithms (with a seed: bit-identical CPU runs)")
-    # torch.distributed.launch passes --local-rank; torchrun sets LOCAL_RANK.
-    parser.add_argument("--local-rank", "--local_rank", type=int, default=0, help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
-    os.environ.setdefault("LOCAL_RANK", str(args.local_rank))
-    return args
+    add_run_arguments(parser, "train_cfg.max_epochs=2")
+    return parse_run_arguments(parser, argv)
 
 
 def build_config(args: argparse.Namespace) -> Config:
     """The config file with the command line applied (mmdet3d's precedence: CLI > file > defaults)."""
-    if not osp.isfile(args.config):
-        raise FileNotFoundError(f"config {args.config} does not exist")
-    cfg = Config.fromfile(args.config)
-    cfg.merge_from_dict(args.cfg_options)
-    cfg.launcher = args.launcher
-    if args.work_dir is not None:
-        cfg.work_dir = args.work_dir
-    elif cfg.get("work_dir") is None:
-        cfg.work_dir = osp.join("./work_dirs", osp.splitext(osp.basename(args.config))[0])
+    cfg = load_run_config(args)
     if args.amp:
         if not torch.cuda.is_available():
             raise RuntimeError("--amp needs a CUDA GPU (mmengine's AmpOptimWrapper); train without --amp on CPU")
@@ -59,7 +45,7 @@ def build_config(args: argparse.Namespace) -> Config:
         if not osp.isfile(args.resume):
             raise FileNotFoundError(f"--resume: checkpoint {args.resume} does not exist")
         cfg.resume, cfg.load_from = True, args.resume
-    randomness = dict(cfg.get("randomness") or {})
+    randomness = {"seed": None, **(cfg.get("randomness") or {})}
     if args.seed is not None:
         randomness["seed"] = args.seed
     if args.deterministic:
@@ -71,10 +57,9 @@ def build_config(args: argparse.Namespace) -> Config:
 
 
 def main(argv=None) -> None:
-    cfg = build_config(parse_args(argv))
-    runner = RUNNERS.build(cfg) if "runner_type" in cfg else RGD3DRunner.from_cfg(cfg)
-    runner.train()
+    build_runner(build_config(parse_args(argv))).train()
 
 
 if __name__ == "__main__":
+    apply_thread_policy()
     main()

@@ -2,7 +2,7 @@
 
     python tools/visualize.py CONFIG CHECKPOINT --out-dir DIR [--frames ID ...] [--max-frames 3]
                               [--score-thr 0.3] [--image-dir DIR] [--pillar-config CFG [--pillar-checkpoint CKPT]]
-                              [--cfg-options k=v ...] [--device cpu|cuda]
+                              [--cfg-options k=v ...] [--device cpu|cuda] [--allow-unsafe-checkpoints]
 
 Writes, per frame: DIR/<id>_bev.png (points, ground truth in green, predictions in red, the ego position:
 the paper's Fig. 4); with --image-dir, DIR/<id>_camera.png (the boxes projected on <image-dir>/<id>.jpg or
@@ -19,6 +19,8 @@ from mmengine.dataset import pseudo_collate
 
 from rgd3d_plugin.engine.inference import build_detector, build_test_dataset, load_config
 from rgd3d_plugin.engine.prediction_hook import gt_boxes_of
+from rgd3d_plugin.utils.checkpoint_loading import UNSAFE_ENV
+from rgd3d_plugin.utils.threads import apply_thread_policy
 from rgd3d_plugin.visualization import save_bev, save_camera_boxes, save_feature_maps
 
 
@@ -36,7 +38,13 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
                         help="override entries of both configs, e.g. test_dataloader.dataset.data_root=DIR")
     parser.add_argument("--device", default="cpu")
-    return parser.parse_args(argv)
+    parser.add_argument("--allow-unsafe-checkpoints", action="store_true",
+                        help=f"load checkpoints that need full unpickling, which can run code they hold: only "
+                             f"for files you trust (the same as {UNSAFE_ENV}=1)")
+    args = parser.parse_args(argv)
+    if args.allow_unsafe_checkpoints:
+        os.environ[UNSAFE_ENV] = "1"
+    return args
 
 
 def select_frames(dataset, frames, max_frames: int):
@@ -114,4 +122,5 @@ def main(argv=None) -> list:
 
 
 if __name__ == "__main__":
+    apply_thread_policy()
     main()

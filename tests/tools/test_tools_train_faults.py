@@ -104,8 +104,7 @@ def test_test_script_metrics_match_an_independent_evaluation(reference_runs, tmp
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     # Independent: the saved weights, the clean (noise-free) toy data, mean absolute error by hand.
-    sys.path.insert(0, str(REPO / "tests" / "tools"))
-    from tools_testkit import ToolsToyDataset, ToolsToyModel
+    from tools_testkit import ToolsToyDataset, ToolsToyModel  # beside this file: on pytest's path
 
     model = ToolsToyModel().eval()
     model.load_state_dict(torch.load(ckpt, weights_only=False)["state_dict"])

@@ -1,0 +1,57 @@
+"""The command-line pieces tools/train.py and tools/test.py share: arguments, the run's config, its runner."""
+import argparse
+import os
+import os.path as osp
+from typing import Optional, Sequence
+
+from mmengine.config import Config, DictAction
+
+from rgd3d_plugin.engine.runner import RGD3DRunner
+from rgd3d_plugin.registry import RUNNERS
+from rgd3d_plugin.utils.checkpoint_loading import UNSAFE_ENV
+
+
+def add_run_arguments(parser: argparse.ArgumentParser, cfg_example: str) -> None:
+    """`--work-dir`, `--cfg-options`, `--launcher`, `--allow-unsafe-checkpoints` and torch.distributed's
+    `--local-rank` (mmdet3d's names); the tool adds its positional arguments first."""
+    parser.add_argument("--work-dir", help="where logs and checkpoints go (default work_dirs/<config name>)")
+    parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
+                        help=f"override config entries, e.g. {cfg_example}")
+    parser.add_argument("--launcher", choices=["none", "pytorch", "slurm"], default="none")
+    parser.add_argument("--allow-unsafe-checkpoints", action="store_true",
+                        help=f"load checkpoints that need full unpickling (weights_only=False), which can run "
+                             f"code they hold: only for files you trust (the same as {UNSAFE_ENV}=1)")
+    # torch.distributed.launch passes --local-rank; torchrun sets LOCAL_RANK.
+    parser.add_argument("--local-rank", "--local_rank", type=int, default=0, help=argparse.SUPPRESS)
+
+
+def parse_run_arguments(parser: argparse.ArgumentParser, argv: Optional[Sequence[str]]) -> argparse.Namespace:
+    """Parses `argv` and applies what acts on the process: LOCAL_RANK, and the unsafe-checkpoint opt-out."""
+    args = parser.parse_args(argv)
+    os.environ.setdefault("LOCAL_RANK", str(args.local_rank))
+    if args.allow_unsafe_checkpoints:
+        os.environ[UNSAFE_ENV] = "1"
+    return args
+
+
+def load_run_config(args: argparse.Namespace) -> Config:
+    """The config file with the command line applied (mmdet3d's precedence: command line > file > defaults).
+
+    Raises:
+        FileNotFoundError: if the config file does not exist.
+    """
+    if not osp.isfile(args.config):
+        raise FileNotFoundError(f"config {args.config} does not exist")
+    cfg = Config.fromfile(args.config)
+    cfg.merge_from_dict(args.cfg_options)
+    cfg.launcher = args.launcher
+    if args.work_dir is not None:
+        cfg.work_dir = args.work_dir
+    elif cfg.get("work_dir") is None:
+        cfg.work_dir = osp.join("./work_dirs", osp.splitext(osp.basename(args.config))[0])
+    return cfg
+
+
+def build_runner(cfg: Config):
+    """The config's `runner_type`, or the project's RGD3DRunner."""
+    return RUNNERS.build(cfg) if "runner_type" in cfg else RGD3DRunner.from_cfg(cfg)
