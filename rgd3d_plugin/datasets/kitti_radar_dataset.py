@@ -7,7 +7,7 @@ import numpy as np
 from mmengine.dataset import BaseDataset
 
 from ..registry import TRANSFORMS
-from ..structures.boxes import camera_to_radar_boxes
+from .ground_truth import radar_ground_truth
 
 
 class KittiRadarDataset(BaseDataset):
@@ -86,11 +86,9 @@ class KittiRadarDataset(BaseDataset):
 
     def _ann_info(self, annos: dict, calib: dict) -> dict:
         """Camera-frame label lines -> radar-frame boxes and class indices (DontCare removed)."""
-        keep = annos["name"] != "DontCare"
-        boxes = camera_to_radar_boxes(annos["location"][keep], annos["dimensions"][keep],
-                                      annos["rotation_y"][keep], calib)
-        labels = np.array([self._cat2label.get(n, -1) for n in annos["name"][keep]], dtype=np.int64)
-        return dict(gt_bboxes_3d=boxes.astype(np.float32), gt_labels_3d=labels, gt_names=annos["name"][keep])
+        boxes, names = radar_ground_truth(annos, calib)
+        labels = np.array([self._cat2label.get(n, -1) for n in names], dtype=np.int64)
+        return dict(gt_bboxes_3d=boxes.astype(np.float32), gt_labels_3d=labels, gt_names=names)
 
     def get_data_info(self, idx: int) -> dict:
         info = super().get_data_info(idx)

@@ -8,23 +8,20 @@ import numpy as np
 from mmengine.hooks import Hook
 from mmengine.logging import print_log
 
+from rgd3d_plugin.datasets.ground_truth import radar_ground_truth
 from rgd3d_plugin.registry import HOOKS
 
 
 def gt_boxes_of(sample) -> np.ndarray:
     """A sample's ground truth as radar boxes [M, 7]: `gt_instances_3d` when packed, else the camera-frame
     `eval_ann_info` (DontCare left out), else none."""
-    from rgd3d_plugin.structures.boxes import camera_to_radar_boxes
-
     gt = sample.get("gt_instances_3d")
     if gt is not None and len(gt.bboxes_3d):
         return gt.bboxes_3d.detach().cpu().numpy().astype(np.float64)
     annos = sample.metainfo.get("eval_ann_info")
-    if not annos or not len(annos["name"]):
+    if not annos:
         return np.zeros((0, 7))
-    keep = np.asarray(annos["name"]) != "DontCare"
-    return np.asarray(camera_to_radar_boxes(annos["location"][keep], annos["dimensions"][keep],
-                                            annos["rotation_y"][keep], sample.metainfo["calib"]))
+    return radar_ground_truth(annos, sample.metainfo["calib"])[0]
 
 
 @HOOKS.register_module()
