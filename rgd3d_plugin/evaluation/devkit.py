@@ -1,6 +1,6 @@
 """Runs the View-of-Delft devkit (vod-tudelft, installed in a separate Python) on KITTI folders.
 
-Used by the tests and tools/benchmark_eval.py to check the 'vod' protocol against the devkit; the
+Used by the tests and dev/benchmark_eval.py to check the 'vod' protocol against the devkit; the
 devkit is never imported here (it needs numba and installs a top-level `tests` package, so it must
 live in its own environment, e.g. /work/devkit_venv).
 """

@@ -1,7 +1,7 @@
 """tools/create_data.py on the real sample frames: info contents, the FOV crop, layouts and errors."""
+import importlib.util
 import os
 import pathlib
-import sys
 
 import mmengine
 import numpy as np
@@ -12,8 +12,9 @@ from rgd3d_plugin.datasets.info_builder import create_infos, tj4d_layout, vod_la
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label, read_points
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "tools"))
-import create_data  # noqa: E402
+_SPEC = importlib.util.spec_from_file_location("create_data", REPO / "tools" / "create_data.py")
+create_data = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(create_data)
 
 
 def _fov_oracle(points, calib, height, width):

@@ -1,4 +1,4 @@
-"""tools/synthetic_stats.py reproduces the figures ../shared/data/README.md states for the real frames."""
+"""dev/synthetic_stats.py reproduces the figures ../shared/data/README.md states for the real frames."""
 import importlib.util
 import pathlib
 
@@ -10,7 +10,7 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("synthetic_stats", REPO / "tools" / "synthetic_stats.py")
+    spec = importlib.util.spec_from_file_location("synthetic_stats", REPO / "dev" / "synthetic_stats.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

@@ -1,4 +1,4 @@
-"""CUDA backend of bev_gaussian_splat against the compiled CPU backend (run by tools/gpu_check.sh on a GPU)."""
+"""CUDA backend of bev_gaussian_splat against the compiled CPU backend (run by dev/gpu_check.sh on a GPU)."""
 import pytest
 import torch
 

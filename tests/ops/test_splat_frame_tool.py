@@ -1,12 +1,15 @@
-"""tools/splat_frame.py: the picture of a splatted VoD frame (docs/ops.md) and the interim demo."""
+"""dev/splat_frame.py: the picture of a splatted VoD frame (docs/ops.md) and the interim demo."""
+import importlib.util
 import pathlib
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "tools"))
-from splat_frame import VOD_RANGE, load_points, splat_points  # noqa: E402
+_SPEC = importlib.util.spec_from_file_location(
+    "splat_frame", pathlib.Path(__file__).resolve().parents[2] / "dev" / "splat_frame.py")
+_TOOL = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(_TOOL)
+VOD_RANGE, load_points, splat_points = _TOOL.VOD_RANGE, _TOOL.load_points, _TOOL.splat_points
 
 
 def test_real_vod_frame_lands_where_its_points_are(vod_example):

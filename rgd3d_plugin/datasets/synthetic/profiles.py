@@ -2,7 +2,7 @@
 
 The numbers are tuned so that the generated statistics match the real sample frames described in
 ../shared/data/README.md (points per frame, per object by class and range, feature percentiles);
-docs/datasets.md compares the two, produced by tools/synthetic_stats.py.
+docs/datasets.md compares the two, produced by dev/synthetic_stats.py.
 Sizes follow the real labels: VoD pedestrians h 1.3-1.9 m, w 0.5-0.8, l 0.6-1.0; cyclists h 1.5-1.8,
 w 0.65-0.75, l 1.85-2.25; TJ4D cars h 1.5-1.8, w 1.7-2.0, l 4.6-4.8.
 """

@@ -1,6 +1,6 @@
 """Times the KITTI-style evaluator on a VoD-val-sized synthetic set, beside the VoD devkit.
 
-    python tools/benchmark_eval.py [--frames 1296] [--devkit-python /work/devkit_venv/bin/python] [--json OUT]
+    python dev/benchmark_eval.py [--frames 1296] [--devkit-python .devkit-venv/bin/python] [--json OUT]
 
 The devkit (vod-tudelft 1.0.3, which needs numba) runs in its own interpreter on the same files;
 its first call includes numba's compilation, so the warm time is the best of the later calls. Our
@@ -9,34 +9,13 @@ its first call includes numba's compilation, so the warm time is the best of the
 import argparse
 import json
 import os
-import platform
-import sys
 import tempfile
-import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from benchlib import fastest, machine
 
-from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval, write_kitti_result  # noqa: E402
-from rgd3d_plugin.evaluation.devkit import run_vod_devkit  # noqa: E402
-from rgd3d_plugin.evaluation.synthetic import make_synthetic_annos  # noqa: E402
-
-
-def _machine() -> str:
-    """CPU model (as `lscpu | grep 'Model name'`) and core count."""
-    model = platform.processor() or platform.machine()
-    if os.path.isfile("/proc/cpuinfo"):
-        with open("/proc/cpuinfo") as f:
-            model = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), model)
-    return f"{model}, {os.cpu_count()} cores"
-
-
-def _best(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
+from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval, write_kitti_result
+from rgd3d_plugin.evaluation.devkit import run_vod_devkit
+from rgd3d_plugin.evaluation.synthetic import make_synthetic_annos
 
 
 def _max_diff(ours: dict, devkit: dict) -> float:
@@ -57,7 +36,7 @@ def main() -> None:
     args = parser.parse_args()
 
     gt, dt = make_synthetic_annos(args.frames, args.objects, args.false_positives, args.seed)
-    out = dict(machine=_machine(), frames=args.frames,
+    out = dict(machine=machine(), frames=args.frames,
                gt_objects=int(sum(len(g["name"]) for g in gt)), detections=int(sum(len(d["name"]) for d in dt)))
     with tempfile.TemporaryDirectory() as tmp:
         gt_dir, dt_dir = os.path.join(tmp, "label_2"), os.path.join(tmp, "results")
@@ -68,12 +47,13 @@ def main() -> None:
             write_kitti_result(os.path.join(dt_dir, f"{i:05d}.txt"), d)
 
         ours = kitti_eval(gt, dt, protocol="vod", vod_devkit_1_0_3=True)
-        out["ours_in_memory_s"] = _best(lambda: kitti_eval(gt, dt, protocol="vod", vod_devkit_1_0_3=True),
-                                        args.repeats)
-        out["ours_folders_s"] = _best(lambda: evaluate_kitti_folders(gt_dir, dt_dir, "vod", vod_devkit_1_0_3=True),
-                                      args.repeats)
+        out["ours_in_memory_s"] = fastest(lambda: kitti_eval(gt, dt, protocol="vod", vod_devkit_1_0_3=True),
+                                          args.repeats, warmup=False)
+        out["ours_folders_s"] = fastest(lambda: evaluate_kitti_folders(gt_dir, dt_dir, "vod", vod_devkit_1_0_3=True),
+                                        args.repeats, warmup=False)
         for protocol in ("tj4d", "kitti"):
-            out[f"ours_{protocol}_in_memory_s"] = _best(lambda: kitti_eval(gt, dt, protocol=protocol), args.repeats)
+            out[f"ours_{protocol}_in_memory_s"] = fastest(lambda: kitti_eval(gt, dt, protocol=protocol), args.repeats,
+                                                          warmup=False)
         out["ours"] = ours
         if args.devkit_python:
             run = run_vod_devkit(args.devkit_python, [(gt_dir, dt_dir)], repeats=max(2, args.repeats))[0]

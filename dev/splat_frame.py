@@ -3,19 +3,23 @@
 Each radar point becomes a Gaussian at the point (isotropic, `--sigma` metres, opacity 0.9) whose 3 features
 are an RGB colour from its RCS, so the PNG shows the op itself: occlusion-aware compositing, higher points on top.
 
-    python tools/splat_frame.py [--frame ../shared/data/vod_example/radar/training/velodyne/00549.bin]
-                                [--out docs/images/splat_vod_00549.png]
+    python dev/splat_frame.py [--frame ../shared/data/vod_example/radar/training/velodyne/00549.bin]
+                              [--out docs/images/splat_vod_00549.png]
 
 Without a frame file it splats a random cloud. The grid is VoD's: x in [0, 51.2] m, y in [-25.6, 25.6] m,
 0.16 m pixels (320 x 320).
 """
 import argparse
 import os
+import pathlib
 
 import numpy as np
 import torch
 
 from rgd3d_plugin.ops import bev_gaussian_splat
+from rgd3d_plugin.utils.shared_data import shared_data_dir
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
 
 VOD_RANGE = (0.0, -25.6, 51.2, 25.6)
 VOD_SHAPE = (320, 320)
@@ -80,8 +84,7 @@ def save_png(points: np.ndarray, image: torch.Tensor, out_path: str, title: str)
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    default_frame = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "vod_example", "radar",
-                                 "training", "velodyne", "00549.bin")
+    default_frame = str(shared_data_dir(REPO) / "vod_example" / "radar" / "training" / "velodyne" / "00549.bin")
     parser.add_argument("--frame", default=default_frame, help="VoD radar .bin (a random cloud if it is absent)")
     parser.add_argument("--out", default="docs/images/splat_vod_00549.png")
     parser.add_argument("--sigma", type=float, default=0.35, help="Gaussian standard deviation in metres")

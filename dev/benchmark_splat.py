@@ -4,57 +4,23 @@ Frames: VoD-sized (320 x 320, N = 300 and 1,500 Gaussians per frame) and TJ4D-si
 C = 64, batch sizes 1 and 8. Everything is measured in this run, on this machine, so the ratios compare like
 with like; each compiled figure is the best of several calls, the torch reference's of one. Usage:
 
-    python tools/benchmark_splat.py [--json] [--device cpu|cuda] [--repeat-ref] [--batch-sizes 1,8] [--threads T]
+    python dev/benchmark_splat.py [--json] [--device cpu|cuda] [--repeat-ref] [--batch-sizes 1,8] [--threads T]
 
 With --json the last line is one JSON object: speedup_vs_torch_fwd, speedup_vs_torch_fwd_bwd (the worst
 case over frames and batch sizes, i.e. the smallest), over_floor_fwd (the worst, i.e. the largest) and every row.
 """
 import argparse
 import json
-import time
 
 import torch
+from benchlib import CHANNELS, SPLAT_FRAMES, fastest, make_gaussians
 
 from rgd3d_plugin.ops import bev_gaussian_splat
 
-FRAMES = [  # name, bev_range, (H, W), Gaussians per frame
-    ("VoD", (0.0, -25.6, 51.2, 25.6), (320, 320), 300),
-    ("VoD", (0.0, -25.6, 51.2, 25.6), (320, 320), 1500),
-    ("TJ4D", (0.0, -39.68, 69.12, 39.68), (496, 432), 1000),
-]
-CHANNELS = 64
-
-
-def make_gaussians(bev_range, per_frame, batch_size, device, seed=0):
-    """Radar-like Gaussians: uniform over the map, z in [-3, 2] m, standard deviations 0.1 to 0.6 m."""
-    gen = torch.Generator().manual_seed(seed)
-    n = per_frame * batch_size
-    lo = torch.tensor([bev_range[0], bev_range[1], -3.0])
-    hi = torch.tensor([bev_range[2], bev_range[3], 2.0])
-    tensors = [lo + (hi - lo) * torch.rand(n, 3, generator=gen), 0.1 + 0.5 * torch.rand(n, 3, generator=gen),
-               torch.randn(n, 4, generator=gen), 0.2 + 0.8 * torch.rand(n, generator=gen),
-               torch.randn(n, CHANNELS, generator=gen),
-               torch.arange(batch_size).repeat_interleave(per_frame)]
-    return [t.to(device) for t in tensors]
-
-
-def timed(fn, device, reps=7, warmup=True):
-    """Best wall time of fn() over `reps` calls, in seconds (the best resists other load on a shared machine)."""
-    sync = torch.cuda.synchronize if device == "cuda" else (lambda: None)
-    if warmup:
-        fn()
-        sync()
-    times = []
-    for _ in range(reps):
-        start = time.perf_counter()
-        fn()
-        sync()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
 
 def bench_case(bev_range, shape, per_frame, batch_size, device, repeat_ref):
-    means, scales, rotations, opacities, features, batch_idx = make_gaussians(bev_range, per_frame, batch_size, device)
+    means, scales, rotations, opacities, features, batch_idx = make_gaussians(bev_range, per_frame, batch_size,
+                                                                              device=device)
     leaves = [t.clone().requires_grad_() for t in (means, scales, rotations, opacities, features)]
     cotangent = torch.randn(batch_size, CHANNELS, *shape, device=device)
     compiled = device  # the compiled backend of this device
@@ -72,16 +38,16 @@ def bench_case(bev_range, shape, per_frame, batch_size, device, repeat_ref):
     # The reference has nothing to warm up and takes seconds at B = 8: one call each (two with --repeat-ref).
     ref_reps = 2 if repeat_ref else 1
     row = dict(
-        floor_s=timed(lambda: torch.zeros(batch_size, CHANNELS, *shape, device=device), device),
-        fwd_s=timed(lambda: forward(compiled), device),
-        fwd_bwd_s=timed(lambda: forward_backward(compiled), device, reps=5),
-        torch_fwd_s=timed(lambda: forward("torch"), device, reps=ref_reps, warmup=False),
-        torch_fwd_bwd_s=timed(lambda: forward_backward("torch"), device, reps=ref_reps, warmup=False),
+        floor_s=fastest(lambda: torch.zeros(batch_size, CHANNELS, *shape, device=device), 7, device),
+        fwd_s=fastest(lambda: forward(compiled), 7, device),
+        fwd_bwd_s=fastest(lambda: forward_backward(compiled), 5, device),
+        torch_fwd_s=fastest(lambda: forward("torch"), ref_reps, device, warmup=False),
+        torch_fwd_bwd_s=fastest(lambda: forward_backward("torch"), ref_reps, device, warmup=False),
     )
     # Floor and forward once more, interleaved, so that both see the same allocator and machine state.
-    row["floor_s"] = min(row["floor_s"], timed(lambda: torch.zeros(batch_size, CHANNELS, *shape, device=device),
-                                               device, warmup=False))
-    row["fwd_s"] = min(row["fwd_s"], timed(lambda: forward(compiled), device, warmup=False))
+    row["floor_s"] = min(row["floor_s"], fastest(lambda: torch.zeros(batch_size, CHANNELS, *shape, device=device),
+                                                 7, device, warmup=False))
+    row["fwd_s"] = min(row["fwd_s"], fastest(lambda: forward(compiled), 7, device, warmup=False))
     row.update(speedup_fwd=row["torch_fwd_s"] / row["fwd_s"], speedup_fwd_bwd=row["torch_fwd_bwd_s"] / row["fwd_bwd_s"],
                over_floor_fwd=row["fwd_s"] / row["floor_s"])
     return row
@@ -102,7 +68,7 @@ def main():
               f"{'torch fwd ms':>12} {'torch f+b ms':>12} | {'x fwd':>6} {'x f+b':>6} {'fwd/floor':>9}")
     print(f"device: {args.device}, torch {torch.__version__}, threads {torch.get_num_threads()}, C = {CHANNELS}")
     print(header)
-    for name, bev_range, shape, per_frame in FRAMES:
+    for name, bev_range, shape, per_frame in SPLAT_FRAMES:
         for batch_size in (int(b) for b in args.batch_sizes.split(",")):
             row = bench_case(bev_range, shape, per_frame, batch_size, args.device, args.repeat_ref)
             row.update(frame=name, height=shape[0], width=shape[1], n_per_frame=per_frame, batch_size=batch_size)

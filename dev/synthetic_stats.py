@@ -1,13 +1,13 @@
 """Compares the synthetic generator's statistics with the real sample frames (the table of docs/datasets.md).
 
-    python tools/synthetic_stats.py --frames 200 --seed 0
+    python dev/synthetic_stats.py --frames 200 --seed 0
 
 Generates synthetic VoD (1 and 5 scans) and TJ4D sets in a temporary folder, reads them and the real
 frames of ../shared/data through the datasets' own readers, and prints a markdown table: points per
 frame, points inside the evaluation range, the share of in-range points inside a labelled box, points
 per object by class (median; p10 to p90; median within / beyond 25 m; share empty; count) and the
 p5 / p50 / p95 of the feature columns of the in-range points. Boxes are the labels converted to the radar
-frame (structures.boxes.camera_to_radar_boxes); a point counts for a box when it lies inside it.
+frame (datasets.ground_truth.radar_ground_truth); a point counts for a box when it lies inside it.
 """
 import argparse
 import pathlib
@@ -16,10 +16,13 @@ import tempfile
 
 import numpy as np
 
+from rgd3d_plugin.datasets.ground_truth import radar_ground_truth
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label, read_points, read_split
 from rgd3d_plugin.datasets.synthetic import generate_dataset
-from rgd3d_plugin.datasets.synthetic.calibration import default_shared_data
-from rgd3d_plugin.structures.boxes import camera_to_radar_boxes, points_in_boxes
+from rgd3d_plugin.structures.boxes import points_in_boxes
+from rgd3d_plugin.utils.shared_data import shared_data_dir
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
 
 RANGES = {"vod": [0, -25.6, -3, 51.2, 25.6, 2], "tj4d": [0, -39.68, -4, 69.12, 39.68, 2]}  # spec 0
 FEATURES = {"vod": ["RCS", "v_r", "v_r_comp", "time"], "tj4d": ["V_r", "Range", "Power", "Alpha", "Beta"]}
@@ -35,9 +38,7 @@ def frame_stats(root: pathlib.Path, fmt: str, ids):
         points = read_points(str(root / "velodyne" / f"{frame_id}.bin"), 7 if fmt == "vod" else 8)
         annos = read_label(str(root / "label_2" / f"{frame_id}.txt"))
         calib = read_calib(str(root / "calib" / f"{frame_id}.txt"))
-        keep = annos["name"] != "DontCare"
-        boxes = camera_to_radar_boxes(annos["location"][keep], annos["dimensions"][keep],
-                                      annos["rotation_y"][keep], calib)
+        boxes, names = radar_ground_truth(annos, calib)
         mask = points_in_boxes(points.astype(np.float64), boxes)  # [N, M]
         ranged = np.all((points[:, :3] > limit[:3]) & (points[:, :3] < limit[3:]), axis=1)
         per_frame.append(len(points))
@@ -45,7 +46,7 @@ def frame_stats(root: pathlib.Path, fmt: str, ids):
         inside_share.append(mask[ranged].any(1).mean() if ranged.any() else 0.0)
         rows.append(points[ranged, 3:])
         dist = np.hypot(boxes[:, 0], boxes[:, 1])
-        objects += list(zip(annos["name"][keep], dist, mask.sum(0)))
+        objects += list(zip(names, dist, mask.sum(0)))
     return np.array(per_frame), np.array(in_range), float(np.mean(inside_share)), objects, np.concatenate(rows)
 
 
@@ -98,7 +99,7 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    shared = args.shared_data or default_shared_data()
+    shared = args.shared_data or shared_data_dir(REPO)
     vod_real = shared / "vod_example" / "radar"
     tj4d_real = shared / "tj4d_sample"
     if not vod_real.is_dir() or not tj4d_real.is_dir():

@@ -12,7 +12,7 @@ constant density, time and peak memory (a fresh process per N; peak RSS above th
 /proc/self/status after resetting VmHWM), against the N x N approach (cdist + mask),
 which is measured where it fits and otherwise reported with the memory it needs. Usage:
 
-    python tools/benchmark_encoder.py [--json] [--quick] [--threads N] [--data ../shared/data]
+    python dev/benchmark_encoder.py [--json] [--quick] [--threads N] [--data ../shared/data]
 
 With --json the last line is one JSON object with pge_over_pillar (the worst ratio),
 radius_neighbors_s_per_point ({N: seconds per point}) and every row.
@@ -23,16 +23,17 @@ import pathlib
 import statistics
 import subprocess
 import sys
-import time
 
 import numpy as np
 import torch
+from benchlib import fastest
 
 from rgd3d_plugin.models.encoders import PillarFeatureNet, PointGaussianEncoder
 from rgd3d_plugin.models.scatters import GaussianSplatScatter, PointPillarsScatter
 from rgd3d_plugin.models.voxelization import Voxelization
+from rgd3d_plugin.utils.shared_data import shared_data_dir
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
+DEV = pathlib.Path(__file__).resolve().parent
 DATASETS = {  # name: (sub-folder glob, dims, (mean, std) of spec §1.4, range, (H, W), pillar z size)
     "VoD": ("vod_example/radar/training/velodyne", 7, ([0, 0, 0, -12.339, -2.818, 0.037, 0],
                                                       [1, 1, 1, 13.240, 1.926, 1.929, 1]),
@@ -68,17 +69,6 @@ def five_scan(frames, name, gen):
     return out
 
 
-def timed(fn, reps):
-    """Fastest of `reps` calls after a warm-up: on a shared machine the minimum is the least disturbed."""
-    fn()
-    times = []
-    for _ in range(reps):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
 def build_pairs(dims, pcr, shape, z_size):
     torch.manual_seed(0)
     pge = PointGaussianEncoder(dims, 64, point_cloud_range=pcr, output_shape=shape).eval()
@@ -108,12 +98,12 @@ def stage_times(pge, splat, points, reps):
     xyz, batch = points[:, :3].contiguous(), frames.batch_idx
     lfa, gfa = pge.lfa(xyz, points, batch), pge.gfa(points, frames)
     gaussians = pge([points])
-    return {"radius_neighbors": timed(lambda: radius_neighbors(xyz, batch, 0.32), reps),
-            "lfa_total": timed(lambda: pge.lfa(xyz, points, batch), reps),
-            "gfa": timed(lambda: pge.gfa(points, frames), reps),
-            "attributes": timed(lambda: pge.attributes(xyz, points, [lfa, gfa]), reps),
-            "splat": timed(lambda: splat(gaussians, batch_size=1), reps),
-            "zero_fill": timed(lambda: torch.zeros(1, 64, *splat.output_shape), reps)}
+    return {"radius_neighbors": fastest(lambda: radius_neighbors(xyz, batch, 0.32), reps),
+            "lfa_total": fastest(lambda: pge.lfa(xyz, points, batch), reps),
+            "gfa": fastest(lambda: pge.gfa(points, frames), reps),
+            "attributes": fastest(lambda: pge.attributes(xyz, points, [lfa, gfa]), reps),
+            "splat": fastest(lambda: splat(gaussians, batch_size=1), reps),
+            "zero_fill": fastest(lambda: torch.zeros(1, 64, *splat.output_shape), reps)}
 
 
 def bench_encoders(data, reps):
@@ -130,8 +120,8 @@ def bench_encoders(data, reps):
             pge_t, pillar_t = [], []
             with torch.no_grad():
                 for points in frames:
-                    pillar_t.append(timed(lambda: run_pillar(points), reps))
-                    pge_t.append(timed(lambda: run_pge(points), reps))
+                    pillar_t.append(fastest(lambda: run_pillar(points), reps))
+                    pge_t.append(fastest(lambda: run_pge(points), reps))
                 stages = stage_times(pge, splat, frames[0], reps)
             row = dict(dataset=name, density=density, points=int(statistics.median(len(f) for f in frames)),
                        pillar_ms=1e3 * statistics.median(pillar_t), pge_ms=1e3 * statistics.median(pge_t),
@@ -142,7 +132,8 @@ def bench_encoders(data, reps):
 
 
 _MEASURE = """
-import sys, time, torch
+import sys, torch
+from benchlib import fastest
 from rgd3d_plugin.ops import radius_neighbors
 n, mode, reps = int(sys.argv[1]), sys.argv[2], int(sys.argv[3])
 torch.set_num_threads({threads})
@@ -161,10 +152,7 @@ open("/proc/self/clear_refs", "w").write("5")  # resets the peak RSS (VmHWM)
 base = status("VmRSS")
 fn()
 peak = status("VmHWM") - base
-times = []
-for _ in range(reps):
-    t = time.perf_counter(); fn(); times.append(time.perf_counter() - t)
-print(min(times), peak)
+print(fastest(fn, reps, warmup=False), peak)
 """
 
 
@@ -179,7 +167,7 @@ def bench_radius(reps):
                 continue
             runs = 1 if mode == "nxn" and n > 5_000 else reps  # seconds per call: one timing is enough
             out = subprocess.run([sys.executable, "-c", script, str(n), mode, str(runs)], capture_output=True,
-                                 text=True, check=True, cwd=REPO)
+                                 text=True, check=True, cwd=DEV)  # benchlib beside it
             seconds, peak_mb = (float(v) for v in out.stdout.split())
             row[f"{mode}_s"], row[f"{mode}_peak_mb"] = seconds, peak_mb
         row["op_s_per_point"] = row["op_s"] / n
@@ -191,7 +179,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
-    parser.add_argument("--data", type=pathlib.Path, default=REPO.parent / "shared" / "data")
+    parser.add_argument("--data", type=pathlib.Path, default=shared_data_dir(DEV.parent),
+                        help="the real sample frames (default $RGD3D_SHARED_DATA, else ../shared/data)")
     parser.add_argument("--threads", type=int, default=None,
                         help="torch threads (default: torch's choice); 1 is steadier on a shared machine")
     args = parser.parse_args()
