@@ -27,7 +27,10 @@ class KittiRadarDataset(BaseDataset):
         test_mode: evaluation mode: no resampling, `eval_ann_info` kept.
         filter_empty_gt: resample training frames left without ground truth.
         metainfo: overrides, e.g. dict(classes=[...]).
-        **kwargs: passed to mmengine's BaseDataset (indices, serialize_data, lazy_init, max_refetch).
+        indices, serialize_data, lazy_init, max_refetch: as for mmengine's BaseDataset. Its other
+            arguments are not taken (an unknown keyword argument raises TypeError naming it): the info
+            file's paths are relative to `data_root` (no `data_prefix`) and `filter_empty_gt` is the
+            filter (BaseDataset ignores `filter_cfg`).
     """
 
     METAINFO: dict = dict(classes=())
@@ -35,11 +38,13 @@ class KittiRadarDataset(BaseDataset):
 
     def __init__(self, ann_file: str, data_root: str = "", pipeline: Sequence[Union[dict, Callable]] = (),
                  test_mode: bool = False, filter_empty_gt: bool = True, metainfo: Optional[dict] = None,
-                 **kwargs) -> None:
+                 indices: Optional[Union[int, Sequence[int]]] = None, serialize_data: bool = True,
+                 lazy_init: bool = False, max_refetch: int = 1000) -> None:
         self.filter_empty_gt = filter_empty_gt
         built = [TRANSFORMS.build(t) if isinstance(t, dict) else t for t in pipeline]
         super().__init__(ann_file=ann_file, metainfo=metainfo, data_root=data_root, data_prefix=dict(),
-                         pipeline=built, test_mode=test_mode, **kwargs)
+                         pipeline=built, test_mode=test_mode, indices=indices, serialize_data=serialize_data,
+                         lazy_init=lazy_init, max_refetch=max_refetch)
 
     def load_data_list(self) -> List[dict]:
         if not os.path.isfile(self.ann_file):

@@ -38,6 +38,9 @@ class RemoveDuplicatePoints:
 class PointShuffle:
     """Randomly permutes `results['points']` (numpy's global generator, seeded by mmengine)."""
 
+    def __init__(self) -> None:
+        """Takes no argument (an explicit signature, so that an unknown one is named in the error)."""
+
     def __call__(self, results: dict) -> dict:
         results["points"] = results["points"][np.random.permutation(len(results["points"]))]
         return results
