@@ -38,7 +38,8 @@ val_evaluator = None
 optim_wrapper = dict(optimizer=dict(lr=lr))
 param_scheduler = [
     dict(type='LinearLR', start_factor=1.0 / 3, by_epoch=False, begin=0, end=50),
-    dict(type='CosineAnnealingLR', T_max=max_epochs, eta_min=lr * 1e-3, by_epoch=True, begin=0, end=max_epochs),
+    dict(type='CosineAnnealingLR', T_max=max_epochs, eta_min=lr * 1e-3, by_epoch=True, begin=0, end=max_epochs,
+         convert_to_iter_based=True),  # per iteration: TrainTimeBudgetHook fits it to the planned iterations
 ]
 # tools/demo.py sets max_seconds to its training budget.
 custom_hooks = [dict(type='TrainTimeBudgetHook', max_seconds=3600)]
