@@ -1,6 +1,6 @@
 """Times the KITTI-style evaluator on a VoD-val-sized synthetic set, beside the VoD devkit.
 
-    python tools/benchmark_eval.py [--frames 1296] [--devkit-python PYTHON | --no-devkit] [--json OUT]
+    python dev/benchmark_eval.py [--frames 1296] [--devkit-python PYTHON | --no-devkit] [--json OUT]
 
 The devkit (vod-tudelft 1.0.3, which needs numba) runs in its own interpreter on the same files: by
 default the one `bash tools/setup_devkit_env.sh` creates in this checkout (`.devkit-venv`, or
@@ -11,10 +11,9 @@ table reports the largest AP difference.
 import argparse
 import json
 import os
-import platform
 import tempfile
-import time
 
+from benchlib import fastest, machine
 from mmengine.logging import print_log
 
 from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval, write_kitti_result
@@ -22,24 +21,6 @@ from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
 from rgd3d_plugin.testing.vod_devkit import DEVKIT_SETUP_SCRIPT, find_devkit_python, run_vod_devkit
 
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def _machine() -> str:
-    """CPU model (as `lscpu | grep 'Model name'`) and core count."""
-    model = platform.processor() or platform.machine()
-    if os.path.isfile("/proc/cpuinfo"):
-        with open("/proc/cpuinfo") as f:
-            model = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), model)
-    return f"{model}, {os.cpu_count()} cores"
-
-
-def _best(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def _max_diff(ours: dict, devkit: dict) -> float:
@@ -71,7 +52,7 @@ def main() -> None:
                       "timing our evaluator only", logger="current")
 
     gt, dt = make_synthetic_annos(args.frames, args.objects, args.false_positives, args.seed)
-    out = dict(machine=_machine(), frames=args.frames,
+    out = dict(machine=machine(), frames=args.frames,
                gt_objects=int(sum(len(g["name"]) for g in gt)), detections=int(sum(len(d["name"]) for d in dt)))
     with tempfile.TemporaryDirectory() as tmp:
         gt_dir, dt_dir = os.path.join(tmp, "label_2"), os.path.join(tmp, "results")
@@ -82,12 +63,13 @@ def main() -> None:
             write_kitti_result(os.path.join(dt_dir, f"{i:05d}.txt"), d)
 
         ours = kitti_eval(gt, dt, protocol="vod", vod_devkit_1_0_3=True)
-        out["ours_in_memory_s"] = _best(lambda: kitti_eval(gt, dt, protocol="vod", vod_devkit_1_0_3=True),
-                                        args.repeats)
-        out["ours_folders_s"] = _best(lambda: evaluate_kitti_folders(gt_dir, dt_dir, "vod", vod_devkit_1_0_3=True),
-                                      args.repeats)
+        out["ours_in_memory_s"] = fastest(lambda: kitti_eval(gt, dt, protocol="vod", vod_devkit_1_0_3=True),
+                                          args.repeats, warmup=False)
+        out["ours_folders_s"] = fastest(lambda: evaluate_kitti_folders(gt_dir, dt_dir, "vod", vod_devkit_1_0_3=True),
+                                        args.repeats, warmup=False)
         for protocol in ("tj4d", "kitti"):
-            out[f"ours_{protocol}_in_memory_s"] = _best(lambda: kitti_eval(gt, dt, protocol=protocol), args.repeats)
+            out[f"ours_{protocol}_in_memory_s"] = fastest(lambda: kitti_eval(gt, dt, protocol=protocol), args.repeats,
+                                                          warmup=False)
         out["ours"] = ours
         if args.devkit_python:
             run = run_vod_devkit(args.devkit_python, [(gt_dir, dt_dir)], repeats=max(2, args.repeats))[0]
