@@ -1,8 +1,73 @@
-// Schema of `radius_neighbors`: every (center, neighbor) pair of points of the same batch item closer than
-// `radius` in 3D (each point is its own neighbour), sorted by (center, neighbor). Backends register with
-// TORCH_LIBRARY_IMPL in csrc/ops/cpu and csrc/ops/cuda; the fake kernel is registered from Python.
+// Schema of `radius_neighbors` and the host-side set-up its kernels share. Kernels:
+// cpu/radius_neighbors_kernel.cpp, cuda/radius_neighbors_cuda.cpp (binding of cuda/radius_neighbors_kernel.cu);
+// fake kernel: rgd3d_plugin/ops/radius_neighbors.py.
+#include "ops/radius_neighbors.h"
+
 #include <torch/library.h>
 
+#include <cmath>
+
+namespace rgd3d_plugin {
+namespace radius {
+
+Prepared prepare(const at::Tensor& xyz, const at::Tensor& batch_idx, double radius) {
+  TORCH_CHECK_VALUE(xyz.dim() == 2 && xyz.size(1) == 3, "radius_neighbors: xyz must have shape [N, 3], got ",
+                    xyz.sizes());
+  TORCH_CHECK_TYPE(xyz.scalar_type() == at::kFloat || xyz.scalar_type() == at::kDouble,
+                   "radius_neighbors: xyz must be float32 or float64, got ", xyz.scalar_type());
+  TORCH_CHECK_VALUE(batch_idx.dim() == 1 && batch_idx.size(0) == xyz.size(0),
+                    "radius_neighbors: batch_idx must have shape [N] = [", xyz.size(0), "], got ",
+                    batch_idx.sizes());
+  TORCH_CHECK_TYPE(batch_idx.scalar_type() == at::kLong, "radius_neighbors: batch_idx must be int64, got ",
+                   batch_idx.scalar_type());
+  TORCH_CHECK_VALUE(batch_idx.device() == xyz.device(), "radius_neighbors: batch_idx is on ", batch_idx.device(),
+                    " but xyz is on ", xyz.device());
+  TORCH_CHECK_VALUE(std::isfinite(radius) && radius > 0, "radius_neighbors: radius must be finite and > 0, got ",
+                    radius);
+  Prepared prep;
+  prep.n = xyz.size(0);
+  prep.xyz = xyz.contiguous();
+  prep.grid = Grid{1, 1, 1, radius * radius};
+  if (prep.n == 0) return prep;
+
+  const at::Tensor batch = batch_idx.contiguous();
+  const at::Tensor xyz64 = prep.xyz.to(at::kDouble);
+  const at::Tensor lo = xyz64.amin(0);
+  // One transfer for everything the host needs: bounds, batch range, finiteness.
+  const at::Tensor stats = at::cat({lo, xyz64.amax(0), batch.min().to(at::kDouble).view(1),
+                                    batch.max().to(at::kDouble).view(1),
+                                    xyz64.isfinite().all().to(at::kDouble).view(1)})
+                               .cpu();
+  const double* s = stats.data_ptr<double>();
+  TORCH_CHECK_VALUE(s[8] == 1.0, "radius_neighbors: xyz contains NaN or Inf");
+  TORCH_CHECK_VALUE(s[6] >= 0, "radius_neighbors: batch_idx must be >= 0, got ", static_cast<int64_t>(s[6]));
+  const double cell = radius * kCellSlack;
+  int64_t dims[3];
+  double total = s[7] + 1;
+  for (int a = 0; a < 3; ++a) {
+    dims[a] = static_cast<int64_t>(std::floor((s[3 + a] - s[a]) / cell)) + 1;
+    total *= static_cast<double>(dims[a]);
+  }
+  TORCH_CHECK_VALUE(total < 4.0e18, "radius_neighbors: radius ", radius,
+                    " is too small for the extent of xyz (the cell keys would overflow int64)");
+  prep.grid = Grid{dims[0], dims[1], dims[2], radius * radius};
+
+  const at::Tensor cells = at::floor((xyz64 - lo) / cell).to(at::kLong);  // [N, 3] (x, y, z)
+  prep.keys = ((batch * dims[2] + cells.select(1, 2)) * dims[1] + cells.select(1, 1)) * dims[0] +
+              cells.select(1, 0);
+  prep.keys = prep.keys.contiguous();
+  auto sorted = at::sort(prep.keys, /*stable=*/true, /*dim=*/0, /*descending=*/false);
+  prep.sorted_keys = std::get<0>(sorted).contiguous();
+  prep.order = std::get<1>(sorted).contiguous();
+  return prep;
+}
+
+}  // namespace radius
+
 TORCH_LIBRARY_FRAGMENT(rgd3d_plugin, m) {
+  // Every (center, neighbor) pair of points of the same batch item closer than `radius` in 3D (each point is its
+  // own neighbour), sorted by (center, neighbor).
   m.def("radius_neighbors(Tensor xyz, Tensor batch_idx, float radius) -> (Tensor, Tensor)");
 }
+
+}  // namespace rgd3d_plugin

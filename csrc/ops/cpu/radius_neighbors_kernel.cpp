@@ -1,4 +1,4 @@
-// CPU backend of `radius_neighbors`: cell sort (csrc/ops/radius_neighbors_grid.h), then two passes over the
+// CPU backend of `radius_neighbors`: cell sort (csrc/ops/radius_neighbors.h), then two passes over the
 // points in parallel, count and fill, each writing only its own slice, so the output is deterministic.
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
@@ -7,7 +7,7 @@
 #include <algorithm>
 #include <tuple>
 
-#include "ops/radius_neighbors_grid.h"
+#include "ops/radius_neighbors.h"
 
 namespace rgd3d_plugin {
 namespace {

@@ -8,19 +8,11 @@
 
 #include <tuple>
 
-#include "ops/radius_neighbors_grid.h"
+#include "ops/cuda/radius_neighbors_kernel.cuh"
+#include "ops/radius_neighbors.h"
 
 namespace rgd3d_plugin {
 namespace radius {
-
-template <typename scalar_t>
-cudaError_t launch_count(int64_t n, const scalar_t* xyz, const int64_t* keys, const int64_t* sorted_keys,
-                         const int64_t* order, Grid grid, int64_t* counts, cudaStream_t stream);
-template <typename scalar_t>
-cudaError_t launch_fill(int64_t n, const scalar_t* xyz, const int64_t* keys, const int64_t* sorted_keys,
-                        const int64_t* order, Grid grid, const int64_t* counts, const int64_t* ends,
-                        int64_t* center, int64_t* neighbor, cudaStream_t stream);
-
 namespace {
 
 void check_launch(cudaError_t err, const char* what) {

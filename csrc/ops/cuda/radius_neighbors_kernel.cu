@@ -5,6 +5,7 @@
 
 #include <cstdint>
 
+#include "ops/cuda/radius_neighbors_kernel.cuh"
 #include "ops/radius_neighbors_math.h"
 
 namespace rgd3d_plugin {
