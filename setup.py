@@ -1,8 +1,20 @@
-"""Builds `rgd3d_plugin._C`: every op under csrc/ops, CPU always, CUDA when available or FORCE_CUDA=1."""
+"""Builds `rgd3d_plugin._C`: every op under csrc/ops, CPU always, CUDA when available or FORCE_CUDA=1.
+
+The sources under csrc/ops/cpu/capability/ are compiled once per CPU capability, as ATen builds its CPU kernels:
+baseline flags, and on x86-64 again with -mavx2 -mfma, each into its own namespace (RGD3D_CPU_CAPABILITY); the
+library picks one at run time (csrc/ops/cpu/cpu_capability.h). This works with GCC and clang alike.
+"""
 import glob
 import os
+import platform
 
 from setuptools import setup
+
+# name -> extra compiler flags. Both with -fno-trapping-math: the vectorised alpha loops need it (same values).
+_CPU_CAPABILITIES = {"default": ["-fno-trapping-math"]}
+if platform.machine().lower() in ("x86_64", "amd64"):
+    _CPU_CAPABILITIES["avx2"] = ["-fno-trapping-math", "-mavx2", "-mfma"]
+_CAPABILITY_DIR = os.path.join("csrc", "ops", "cpu", "capability")
 
 
 def _extensions():
@@ -16,7 +28,7 @@ def _extensions():
     if want_cuda and torch.version.cuda is None:
         raise RuntimeError("FORCE_CUDA=1 but the installed torch is a CPU build; install a CUDA build of torch first.")
     extra = {"cxx": ["-O3", "-fopenmp"]}
-    define_macros = []
+    define_macros = [("RGD3D_HAVE_CPU_AVX2", None)] if "avx2" in _CPU_CAPABILITIES else []
     sources = cpu_sources
     ext_cls = CppExtension
     if want_cuda:
@@ -25,7 +37,9 @@ def _extensions():
         define_macros.append(("WITH_CUDA", None))
         extra["nvcc"] = ["-O3"]
     print(f"[rgd3d_plugin] building _C with CUDA={want_cuda}, torch {torch.__version__}, "
-          f"TORCH_CUDA_ARCH_LIST={os.environ.get('TORCH_CUDA_ARCH_LIST', '<auto>')}, {len(sources)} sources")
+          f"TORCH_CUDA_ARCH_LIST={os.environ.get('TORCH_CUDA_ARCH_LIST', '<auto>')}, {len(sources)} sources, "
+          f"CPU capabilities {', '.join(f'{k} {v}' for k, v in _CPU_CAPABILITIES.items())} for "
+          f"{_CAPABILITY_DIR}/*.cpp")
     return [ext_cls(
         name="rgd3d_plugin._C",
         sources=sources,
@@ -39,7 +53,26 @@ def _extensions():
 
 def _cmdclass():
     from torch.utils.cpp_extension import BuildExtension
-    return {"build_ext": BuildExtension.with_options(no_python_abi_suffix=True, use_ninja=True)}
+
+    class BuildWithCpuCapabilities(BuildExtension.with_options(no_python_abi_suffix=True, use_ninja=True)):
+        """Compiles csrc/ops/cpu/capability/*.cpp once per CPU capability, then builds the extension as usual."""
+
+        def build_extension(self, ext):
+            sources = sorted(glob.glob(os.path.join(_CAPABILITY_DIR, "*.cpp")))
+            objects = []
+            for name, flags in _CPU_CAPABILITIES.items():
+                args = dict(ext.extra_compile_args)
+                args["cxx"] = list(args["cxx"]) + flags
+                objects += self.compiler.compile(
+                    sources, output_dir=os.path.join(self.build_temp, f"cpu_{name}"),
+                    macros=ext.define_macros + [("RGD3D_CPU_CAPABILITY", f"cpu_{name}")],
+                    include_dirs=ext.include_dirs, debug=self.debug, extra_postargs=args, depends=ext.depends)
+            # Linked after the extension's own objects, baseline before AVX2: where the variants share an inline
+            # library function (a std:: template), the linker keeps the first copy, the baseline one.
+            ext.extra_objects = list(ext.extra_objects or []) + objects
+            super().build_extension(ext)
+
+    return {"build_ext": BuildWithCpuCapabilities}
 
 
 setup(ext_modules=_extensions(), cmdclass=_cmdclass())

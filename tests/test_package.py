@@ -23,7 +23,7 @@ def test_import_without_compiled_library():
         "import rgd3d_plugin, rgd3d_plugin.registry, rgd3d_plugin.ops as ops\n"
         "info = ops.build_info()\n"
         "assert info['compiled'] is False and 'blocked' in info['error'], info\n"
-        "from rgd3d_plugin.ops._library import require_backend\n"
+        "from rgd3d_plugin.ops import require_backend\n"
         "try:\n"
         "    require_backend('cpu', 'my_op')\n"
         "except RuntimeError as e:\n"

@@ -2,7 +2,7 @@
 
     python tools/gpu_splat_check.py [--json]
 
-Parity (issue 2): forward relative error <= 1e-5, gradients <= 1e-4 (max abs error over max abs value).
+Parity: forward relative error <= 1e-5, gradients <= 1e-4 (max abs error over max abs value).
 Timings: CUDA forward and forward+backward against the torch reference on the same GPU and the zero-fill floor,
 on the frames of tools/benchmark_splat.py (VoD 320 x 320, N = 300 / 1,500; TJ4D 496 x 432, N = 1,000; C = 64;
 B = 1 and 8), each the median of CUDA-event timings. Exits 1 when a parity check fails.
@@ -118,7 +118,8 @@ def main():
     parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     args = parser.parse_args()
     info = build_info()
-    print(f"torch {torch.__version__}, {torch.cuda.get_device_name()}, build {info}", flush=True)
+    device = torch.cuda.get_device_name() if torch.cuda.is_available() else "no CUDA device"
+    print(f"torch {torch.__version__}, {device}, build {info}", flush=True)
     if not (torch.cuda.is_available() and info["cuda"]):
         print("no CUDA device or no CUDA build of rgd3d_plugin._C")
         sys.exit(1)

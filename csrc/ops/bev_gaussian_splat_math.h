@@ -12,11 +12,31 @@
 #define RGD3D_HD inline
 #endif
 
+// Host code built once per CPU capability (csrc/ops/cpu/capability/, compiled by setup.py with e.g. -mavx2) gets
+// these inline functions in a namespace of its own, so that the linker never merges an AVX2 copy of one into the
+// baseline code (ATen's vectorised headers do the same). Types stay outside: every translation unit shares them.
+#if defined(RGD3D_CPU_CAPABILITY)
+#define RGD3D_SPLAT_FUNCTIONS inline namespace RGD3D_CPU_CAPABILITY
+#else
+#define RGD3D_SPLAT_FUNCTIONS inline namespace baseline
+#endif
+
 namespace rgd3d_plugin {
 namespace splat {
 
 // Pixel side of a tile. Tiles only bin the work: the result does not depend on this value.
 constexpr int kTileSize = 16;
+
+// What the kernels keep of one Gaussian: its conic (inverse 2D covariance) and the pixel square it may touch.
+template <typename T>
+struct Splat2D {
+  T u, v;          // centre in pixel units
+  T ca, cb, cc;    // conic [[ca, cb], [cb, cc]]
+  T opacity;
+  int x0, y0, x1, y1;  // inclusive pixel bounds of the support square clipped to the map; empty if x0 > x1
+};
+
+RGD3D_SPLAT_FUNCTIONS {
 
 #if defined(__CUDACC__)
 template <typename T> RGD3D_HD T sqrt_(T x) { return ::sqrt(x); }
@@ -29,15 +49,6 @@ template <typename T> RGD3D_HD T exp_(T x) { return std::exp(x); }
 template <typename T> RGD3D_HD T ceil_(T x) { return std::ceil(x); }
 template <typename T> RGD3D_HD T floor_(T x) { return std::floor(x); }
 #endif
-
-// What the kernels keep of one Gaussian: its conic (inverse 2D covariance) and the pixel square it may touch.
-template <typename T>
-struct Splat2D {
-  T u, v;          // centre in pixel units
-  T ca, cb, cc;    // conic [[ca, cb], [cb, cc]]
-  T opacity;
-  int x0, y0, x1, y1;  // inclusive pixel bounds of the support square clipped to the map; empty if x0 > x1
-};
 
 // Conic and support square of a Gaussian with pixel-unit covariance [[a, b], [b, c]].
 // Returns false (and an empty square) when the covariance is not positive definite or the square
@@ -71,6 +82,19 @@ RGD3D_HD bool prepare_splat(T u, T v, T a, T b, T c, T opacity, int height, int 
   s->x1 = hi_x > T(width - 1) ? width - 1 : static_cast<int>(hi_x);
   s->y1 = hi_y > T(height - 1) ? height - 1 : static_cast<int>(hi_y);
   return true;
+}
+
+// Whether Gaussian a composites before Gaussian b of the same frame, from their centres (x, y, z) (ref §12):
+// z descending with NaN last, then x ascending, then y ascending. Neither before the other: the same position,
+// left in input order by the caller's stable sort. -0 equals +0. Only Gaussians that touch the map are sorted,
+// and their x and y are finite. The CUDA kernels sort by radix keys that give the same order.
+template <typename T>
+RGD3D_HD bool composites_before(const T* a, const T* b) {
+  const bool a_nan = !(a[2] == a[2]), b_nan = !(b[2] == b[2]);
+  if (a_nan != b_nan) return b_nan;
+  if (!a_nan && a[2] != b[2]) return a[2] > b[2];
+  if (a[0] != b[0]) return a[0] < b[0];
+  return a[1] < b[1];
 }
 
 RGD3D_HD bool in_support(int px, int py, int x0, int y0, int x1, int y1) {
@@ -148,5 +172,6 @@ RGD3D_HD void conic_backward(T a, T b, T c, T dca, T dcb, T dcc, T* da, T* db, T
   *dc = inv2 * (-b * b * dca + a * b * dcb - a * a * dcc);
 }
 
+}  // RGD3D_SPLAT_FUNCTIONS
 }  // namespace splat
 }  // namespace rgd3d_plugin

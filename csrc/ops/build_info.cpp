@@ -1,14 +1,22 @@
-// Reports which backends this library was compiled with, and against which torch and CUDA.
+// Reports which backends this library was compiled with, against which torch and CUDA, and which CPU
+// instruction-set variants it holds; and which variant the CPU kernels use now.
 #include <torch/library.h>
 #include <torch/version.h>
 
 #include <string>
 
+#if defined(WITH_CUDA)
+#include <cuda.h>  // CUDA_VERSION
+#endif
+
+#include "ops/cpu/cpu_capability.h"
+
 namespace rgd3d_plugin {
+namespace {
 
 std::string build_info() {
-  std::string info = "torch=" TORCH_VERSION ";cpu=1";
-#ifdef WITH_CUDA
+  std::string info = "torch=" TORCH_VERSION ";cpu=1;cpu_capabilities=" + compiled_cpu_capabilities();
+#if defined(WITH_CUDA)
   info += ";cuda=1;cuda_version=" + std::to_string(CUDA_VERSION);
 #else
   info += ";cuda=0";
@@ -16,6 +24,15 @@ std::string build_info() {
   return info;
 }
 
-TORCH_LIBRARY_FRAGMENT(rgd3d_plugin, m) { m.def("_build_info() -> str", &build_info); }
+std::string current_cpu_capability() { return cpu_capability_name(cpu_capability()); }
+
+}  // namespace
+
+TORCH_LIBRARY_FRAGMENT(rgd3d_plugin, m) {
+  // key=value pairs separated by ';', fixed for the library.
+  m.def("_build_info() -> str", &build_info);
+  // "default" or "avx2": the CPU kernels' variant for the next call (it follows RGD3D_CPU_CAPABILITY).
+  m.def("_cpu_capability() -> str", &current_cpu_capability);
+}
 
 }  // namespace rgd3d_plugin

@@ -1,8 +1,6 @@
 """Compiled ops and their pure-PyTorch references. Knows nothing of models, datasets or mmengine."""
-from ._library import build_info
+from .bev_gaussian_splat import bev_gaussian_splat
+from .dispatch import build_info, require_backend
+from .radius_neighbors import radius_neighbors, radius_neighbors_ref
 
-__all__ = ["build_info"]
-from .radius_neighbors import radius_neighbors, radius_neighbors_ref  # noqa: E402
-__all__ += ["radius_neighbors", "radius_neighbors_ref"]
-from .bev_gaussian_splat import bev_gaussian_splat  # noqa: E402
-__all__ += ["bev_gaussian_splat"]
+__all__ = ["bev_gaussian_splat", "build_info", "radius_neighbors", "radius_neighbors_ref", "require_backend"]

@@ -12,11 +12,10 @@ from typing import Sequence
 import torch
 from torch import Tensor
 
-from ._library import _load, require_backend
+from . import dispatch
 from .bev_gaussian_splat_ref import bev_gaussian_splat_ref, project_gaussians_bev
 
 _OP_NAME = "bev_gaussian_splat"
-_BACKENDS = ("auto", "cpu", "cuda", "torch")
 
 
 def bev_gaussian_splat(means: Tensor, scales: Tensor, rotations: Tensor, opacities: Tensor, features: Tensor,
@@ -25,19 +24,20 @@ def bev_gaussian_splat(means: Tensor, scales: Tensor, rotations: Tensor, opaciti
                        backend: str = "auto", check_values: bool = True) -> Tensor:
     """Splats N 3D Gaussians of B frames onto the ground plane, front to back from above.
 
-    Per pixel, over the Gaussians of its batch item in descending z (equal z: input order):
+    Per pixel, over the Gaussians of its batch item in compositing order (z descending, then x ascending, then
+    y ascending, of `means`; Gaussians at one position keep their input order):
     α = min(alpha_max, o·exp(−½ dᵀ Σ2d⁻¹ d)), skipped if α < alpha_min; compositing stops (without that
     Gaussian) once T·(1 − α) < t_min; otherwise F += f·α·T and T ← T·(1 − α), T starting at 1.
     Σ2d = J Σ_xy J + eps2d·I with Σ = R(q) diag(s²) R(q)ᵀ and J = diag(1/dx, 1/dy); a Gaussian touches only
     the pixels within ceil(3·sqrt(λ_max(Σ2d))) of its centre along each axis.
 
     Args:
-        means: Tensor,  # [N, 3] metres; z sets the order only (zero gradient)
+        means: Tensor,  # [N, 3] metres; z only orders (zero gradient)
         scales: Tensor,  # [N, 3] standard deviations in metres, > 0
         rotations: Tensor,  # [N, 4] quaternions (w, x, y, z), normalised here
         opacities: Tensor,  # [N] in (0, 1]
         features: Tensor,  # [N, C], any C >= 1
-        batch_idx: Tensor,  # [N] int64 in [0, batch_size)
+        batch_idx: Tensor,  # [N] int64 in [0, batch_size); every backend raises on a value outside
         batch_size: number of frames B.
         bev_range: (xmin, ymin, xmax, ymax) metres.
         bev_shape: (H, W); row index = y, column index = x, pixel (r, c) centred at
@@ -48,44 +48,36 @@ def bev_gaussian_splat(means: Tensor, scales: Tensor, rotations: Tensor, opaciti
             enabled and gradients needed, 'torch'), 'cpu', 'cuda' or 'torch' (the pure-PyTorch reference).
         check_values: check finiteness, scales > 0, non-zero quaternions, opacities in (0, 1] and the batch_idx
             range. One pass over the inputs (a host sync on CUDA); switch off for speed. Skipped under
-            torch.compile. The compiled kernels always guard batch_idx.
+            torch.compile. Every backend checks the batch_idx range even without it.
 
     Returns:
         Tensor,  # [B, C, H, W] contiguous, dtype of features; zeros where nothing lands
 
     Raises:
-        ValueError: a bad shape, dtype, device, value or option, naming the argument.
-        TypeError: an argument of the wrong type.
+        ValueError: a bad shape, device, value or option, naming the argument.
+        TypeError: an argument of the wrong type or dtype.
         RuntimeError: the chosen compiled backend is not built (the message says how to build it).
     """
     height, width = _check_args(means, scales, rotations, opacities, features, batch_idx, batch_size, bev_range,
-                                bev_shape, eps2d, alpha_min, alpha_max, t_min, backend)
-    if check_values and not torch.compiler.is_compiling():
+                                bev_shape, eps2d, alpha_min, alpha_max, t_min)
+    if check_values and not dispatch.tracing():
         _check_values(means, scales, rotations, opacities, features, batch_idx, batch_size)
-    backend = _resolve_backend(backend, means, scales, rotations, opacities, features)
+    needs_grad = torch.is_grad_enabled() and any(t.requires_grad for t in (means, scales, rotations, opacities,
+                                                                          features))
+    # The CUDA backward sums with atomicAdd.
+    backend = dispatch.resolve_backend(_OP_NAME, backend, means.device, needs_grad=needs_grad,
+                                       deterministic_cuda_backward=False)
     if backend == "torch":
         return bev_gaussian_splat_ref(means, scales, rotations, opacities, features, batch_idx, batch_size,
                                       bev_range, bev_shape, eps2d=eps2d, alpha_min=alpha_min, alpha_max=alpha_max,
                                       t_min=t_min)
-    if not torch.compiler.is_compiling():
-        require_backend(backend, _OP_NAME)
+    if not dispatch.tracing():
+        dispatch.require_backend(backend, _OP_NAME)
     means2d, cov2d = project_gaussians_bev(means, scales, rotations, bev_range, bev_shape, eps2d)
     out, _, _ = torch.ops.rgd3d_plugin._bev_gaussian_splat_fwd(
-        means2d, cov2d, opacities, features, means[:, 2].detach(), batch_idx, int(batch_size), height, width,
+        means2d, cov2d, opacities, features, means.detach(), batch_idx, int(batch_size), height, width,
         float(alpha_min), float(alpha_max), float(t_min))
     return out
-
-
-def _resolve_backend(backend: str, *tensors: Tensor) -> str:
-    device_type = tensors[0].device.type
-    if backend == "auto":
-        wants_grad = torch.is_grad_enabled() and any(t.requires_grad for t in tensors)
-        if device_type == "cuda" and wants_grad and torch.are_deterministic_algorithms_enabled():
-            return "torch"  # the CUDA backward accumulates with atomics
-        return device_type
-    if backend != "torch" and backend != device_type:
-        raise ValueError(f"{_OP_NAME}: backend '{backend}' needs inputs on {backend}, got {device_type}")
-    return backend
 
 
 def _check_tensor(t, name: str, ndim: int, last, n, dtypes, device=None):
@@ -95,13 +87,13 @@ def _check_tensor(t, name: str, ndim: int, last, n, dtypes, device=None):
         want = "[N]" if ndim == 1 else f"[N, {last if last is not None else 'C'}]"
         raise ValueError(f"{_OP_NAME}: {name} must have shape {want} with N = {n}, got {list(t.shape)}")
     if t.dtype not in dtypes:
-        raise ValueError(f"{_OP_NAME}: {name} must have dtype {' or '.join(map(str, dtypes))}, got {t.dtype}")
+        raise TypeError(f"{_OP_NAME}: {name} must have dtype {' or '.join(map(str, dtypes))}, got {t.dtype}")
     if device is not None and t.device != device:
         raise ValueError(f"{_OP_NAME}: {name} is on {t.device}, means on {device}")
 
 
 def _check_args(means, scales, rotations, opacities, features, batch_idx, batch_size, bev_range, bev_shape, eps2d,
-                alpha_min, alpha_max, t_min, backend):
+                alpha_min, alpha_max, t_min):
     """Checks what needs no pass over the data. Returns (H, W)."""
     _check_tensor(means, "means", 2, 3, None, (torch.float32, torch.float64))
     n, dtype, device = means.shape[0], means.dtype, means.device
@@ -112,9 +104,7 @@ def _check_args(means, scales, rotations, opacities, features, batch_idx, batch_
     if features.shape[1] < 1:
         raise ValueError(f"{_OP_NAME}: features must have C >= 1 channels, got {list(features.shape)}")
     _check_tensor(batch_idx, "batch_idx", 1, None, n, (torch.int64,), device)
-    # Under torch.compile(dynamic=True) the scalar arguments are symbolic and `math.isfinite` would break the
-    # graph; their values were already checked by the eager call that any compiled model is first built and run with.
-    if torch.compiler.is_compiling():
+    if dispatch.tracing():  # see dispatch: the scalars were checked eagerly, and may be symbolic now
         return bev_shape[0], bev_shape[1]
     if isinstance(batch_size, bool) or not isinstance(batch_size, numbers.Integral) or batch_size < 1:
         raise ValueError(f"{_OP_NAME}: batch_size must be an int >= 1, got {batch_size!r}")
@@ -132,8 +122,6 @@ def _check_args(means, scales, rotations, opacities, features, batch_idx, batch_
                          f"alpha_max={alpha_max!r}")
     if not 0 <= t_min < 1:
         raise ValueError(f"{_OP_NAME}: t_min must be in [0, 1), got {t_min!r}")
-    if backend not in _BACKENDS:
-        raise ValueError(f"{_OP_NAME}: backend must be one of {_BACKENDS}, got {backend!r}")
     return bev_shape[0], bev_shape[1]
 
 
@@ -156,16 +144,38 @@ def _check_values(means, scales, rotations, opacities, features, batch_idx, batc
             raise ValueError(f"{_OP_NAME}: {name} has {problem}")
 
 
-def _fwd_fake(means2d, cov2d, opacities, features, depth, batch_idx, batch_size, height, width, alpha_min,
+def _check_fake_args(means2d, cov2d, opacities, features, means3d, batch_idx):
+    """The shapes and dtypes the compiled kernels check, as torch._check (symbolic shapes allowed)."""
+    n = features.shape[0]
+    torch._check(features.dim() == 2, lambda: f"{_OP_NAME}: features must be [N, C], got {features.shape}")
+    for t, name, width in ((means2d, "means2d", 2), (cov2d, "cov2d", 3), (means3d, "means3d", 3),
+                           (opacities, "opacities", None), (batch_idx, "batch_idx", None)):
+        want = [n] if width is None else [n, width]
+        torch._check(t.dim() == len(want), lambda: f"{_OP_NAME}: {name} must have shape {want}, got {t.shape}")
+        for size, expected in zip(t.shape, want):
+            torch._check(size == expected, lambda: f"{_OP_NAME}: {name} must have shape {want}, got {t.shape}")
+        dtype = torch.int64 if name == "batch_idx" else features.dtype
+        torch._check(t.dtype == dtype, lambda: f"{_OP_NAME}: {name} has dtype {t.dtype}, want {dtype}")
+
+
+def _fwd_fake(means2d, cov2d, opacities, features, means3d, batch_idx, batch_size, height, width, alpha_min,
               alpha_max, t_min):
+    _check_fake_args(means2d, cov2d, opacities, features, means3d, batch_idx)
     out = features.new_empty((batch_size, features.shape[1], height, width))
     final_t = features.new_empty((batch_size, height, width))
     n_contrib = features.new_empty((batch_size, height, width), dtype=torch.int32)
     return out, final_t, n_contrib
 
 
-def _bwd_fake(grad_out, means2d, cov2d, opacities, features, depth, batch_idx, final_t, n_contrib, batch_size, height,
-              width, alpha_min, alpha_max):
+def _bwd_fake(grad_out, means2d, cov2d, opacities, features, means3d, batch_idx, final_t, n_contrib, batch_size,
+              height, width, alpha_min, alpha_max):
+    _check_fake_args(means2d, cov2d, opacities, features, means3d, batch_idx)
+    for t, name, want in ((grad_out, "grad_out", (batch_size, features.shape[1], height, width)),
+                          (final_t, "final_t", (batch_size, height, width)),
+                          (n_contrib, "n_contrib", (batch_size, height, width))):
+        torch._check(t.dim() == len(want), lambda: f"{_OP_NAME}: {name} must have shape {want}, got {t.shape}")
+        for size, expected in zip(t.shape, want):
+            torch._check(size == expected, lambda: f"{_OP_NAME}: {name} must have shape {want}, got {t.shape}")
     return (torch.empty_like(means2d, memory_format=torch.contiguous_format),
             torch.empty_like(cov2d, memory_format=torch.contiguous_format),
             torch.empty_like(opacities, memory_format=torch.contiguous_format),
@@ -173,24 +183,24 @@ def _bwd_fake(grad_out, means2d, cov2d, opacities, features, depth, batch_idx, f
 
 
 def _setup_context(ctx, inputs, output):
-    means2d, cov2d, opacities, features, depth, batch_idx, batch_size, height, width, alpha_min, alpha_max, _ = inputs
+    means2d, cov2d, opacities, features, means3d, batch_idx, batch_size, height, width, alpha_min, alpha_max, _ = inputs
     _, final_t, n_contrib = output
-    ctx.save_for_backward(means2d, cov2d, opacities, features, depth, batch_idx, final_t, n_contrib)
+    ctx.save_for_backward(means2d, cov2d, opacities, features, means3d, batch_idx, final_t, n_contrib)
     ctx.sizes = (batch_size, height, width, alpha_min, alpha_max)
     ctx.mark_non_differentiable(final_t, n_contrib)
 
 
 def _backward(ctx, grad_out, _grad_final_t, _grad_n_contrib):
-    means2d, cov2d, opacities, features, depth, batch_idx, final_t, n_contrib = ctx.saved_tensors
+    means2d, cov2d, opacities, features, means3d, batch_idx, final_t, n_contrib = ctx.saved_tensors
     grads = torch.ops.rgd3d_plugin._bev_gaussian_splat_bwd(
-        grad_out.contiguous(), means2d, cov2d, opacities, features, depth, batch_idx, final_t, n_contrib,
+        grad_out.contiguous(), means2d, cov2d, opacities, features, means3d, batch_idx, final_t, n_contrib,
         *ctx.sizes)
     return (*grads, None, None, None, None, None, None, None, None)
 
 
 def _register() -> None:
     """Fake kernels and autograd of the compiled ops; a no-op when the library is not built."""
-    if not _load()[0]:
+    if not dispatch.load_library()[0]:
         return
     torch.library.register_fake("rgd3d_plugin::_bev_gaussian_splat_fwd")(_fwd_fake)
     torch.library.register_fake("rgd3d_plugin::_bev_gaussian_splat_bwd")(_bwd_fake)

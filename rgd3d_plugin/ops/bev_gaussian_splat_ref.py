@@ -1,7 +1,7 @@
 """Pure-PyTorch reference of the BEV Gaussian splat: the 'torch' backend of `bev_gaussian_splat`.
 
 Batched and differentiable through autograd. It enumerates (Gaussian, pixel) pairs inside each Gaussian's
-support square, composites each pixel's pairs in depth order with a segmented cumulative sum of
+support square, composites each pixel's pairs in compositing order with a segmented cumulative sum of
 log(1 - alpha), and processes the map in bands of rows so that memory stays near `max_elements` values.
 The maths (the op's contract) is in docs/ops.md.
 """
@@ -73,7 +73,33 @@ def _pair_alpha(means2d: Tensor, conic: Tensor, opacities: Tensor, gid: Tensor, 
     return torch.clamp(opacities[gid] * torch.exp(power), max=alpha_max)
 
 
-def rasterize_bev_ref(means2d: Tensor, cov2d: Tensor, opacities: Tensor, features: Tensor, depth: Tensor,
+def compositing_order(means3d: Tensor, batch_idx: Tensor) -> Tensor:
+    """Gaussian indices in compositing order: by frame, then z descending (NaN last), then x ascending, then y
+    ascending; Gaussians at one position keep their input order. Stable sorts from the last key to the first.
+
+    Args:
+        means3d: Tensor,  # [N, 3] the Gaussians' centres (x, y, z)
+        batch_idx: Tensor,  # [N] int64
+
+    Returns:
+        Tensor,  # [N] int64 permutation
+    """
+    m = means3d.detach()
+    order = torch.argsort(m[:, 1], stable=True)
+    order = order[torch.argsort(m[order, 0], stable=True)]
+    order = order[torch.argsort(-m[order, 2], stable=True)]  # ascending sorts put NaN last
+    return order[torch.argsort(batch_idx[order], stable=True)]
+
+
+def check_batch_idx(batch_idx: Tensor, batch_size: int) -> None:
+    """Raises the compiled kernels' ValueError for the first batch_idx outside [0, batch_size) (one host sync)."""
+    bad = torch.nonzero((batch_idx < 0) | (batch_idx >= batch_size))
+    if bad.numel():
+        i = int(bad[0, 0])
+        raise ValueError(f"bev_gaussian_splat: batch_idx[{i}] = {int(batch_idx[i])} is outside [0, {batch_size})")
+
+
+def rasterize_bev_ref(means2d: Tensor, cov2d: Tensor, opacities: Tensor, features: Tensor, means3d: Tensor,
                       batch_idx: Tensor, batch_size: int, height: int, width: int, alpha_min: float,
                       alpha_max: float, t_min: float, max_elements: int = 1 << 24) -> Tensor:
     """Composites 2D Gaussians (pixel units) into a [B, C, H, W] map; see `bev_gaussian_splat`.
@@ -83,20 +109,23 @@ def rasterize_bev_ref(means2d: Tensor, cov2d: Tensor, opacities: Tensor, feature
         cov2d: Tensor,  # [N, 3] (a, b, c) pixel covariance
         opacities: Tensor,  # [N]
         features: Tensor,  # [N, C]
-        depth: Tensor,  # [N] compositing order: descending, ties in input order; no gradient
-        batch_idx: Tensor,  # [N] int64 in [0, batch_size)
+        means3d: Tensor,  # [N, 3] centres in metres; they only set the compositing order (compositing_order)
+        batch_idx: Tensor,  # [N] int64 in [0, batch_size), else ValueError
         batch_size, height, width: output size.
         alpha_min, alpha_max, t_min: the compositing thresholds.
         max_elements: soft bound on the values held per band of rows (pairs x channels).
 
     Returns:
         Tensor,  # [B, C, H, W] contiguous
+
+    Raises:
+        ValueError: a batch_idx outside [0, batch_size), as the compiled kernels.
     """
     n, channels = features.shape
+    check_batch_idx(batch_idx, batch_size)
     out = features.new_zeros(batch_size * height * width, channels)
     x0, x1, y0, y1, valid = _support(means2d, cov2d, height, width)
-    order = torch.argsort(-depth.detach(), stable=True)
-    order = order[torch.argsort(batch_idx[order], stable=True)]
+    order = compositing_order(means3d, batch_idx)
     order = order[valid[order]]
     widths = x1 - x0 + 1
     total_pairs = int((widths[order] * (y1 - y0 + 1)[order]).sum()) if n else 0
@@ -155,5 +184,5 @@ def bev_gaussian_splat_ref(means: Tensor, scales: Tensor, rotations: Tensor, opa
         Tensor,  # [B, C, H, W]
     """
     means2d, cov2d = project_gaussians_bev(means, scales, rotations, bev_range, bev_shape, eps2d)
-    return rasterize_bev_ref(means2d, cov2d, opacities, features, means[:, 2].detach(), batch_idx, int(batch_size),
+    return rasterize_bev_ref(means2d, cov2d, opacities, features, means.detach(), batch_idx, int(batch_size),
                              int(bev_shape[0]), int(bev_shape[1]), alpha_min, alpha_max, t_min, max_elements)

@@ -10,24 +10,24 @@ from typing import Optional, Tuple
 
 import torch
 
-from . import _library
+from . import dispatch
 from .radius_neighbors_ref import radius_neighbors_ref
 
 _OP_NAME = "radius_neighbors"
-_BACKENDS = ("auto", "cpu", "cuda", "torch")
 
 
-def _register_fake() -> None:
-    """Registers the fake (meta) kernel once the compiled schema exists."""
-
-    @torch.library.register_fake("rgd3d_plugin::radius_neighbors")
-    def _fake(xyz, batch_idx, radius):
-        num_pairs = torch.library.get_ctx().new_dynamic_size()
-        return xyz.new_empty(num_pairs, dtype=torch.long), xyz.new_empty(num_pairs, dtype=torch.long)
-
-
-if _library._load()[0]:  # a missing build must not break the import; calling the op then explains
-    _register_fake()
+def _fake(xyz, batch_idx, radius):
+    """Fake kernel: the compiled kernels' shape and dtype checks, and a data-dependent number of pairs."""
+    torch._check(xyz.dim() == 2, lambda: f"{_OP_NAME}: xyz must have shape [N, 3], got {xyz.shape}")
+    torch._check(xyz.shape[1] == 3, lambda: f"{_OP_NAME}: xyz must have shape [N, 3], got {xyz.shape}")
+    torch._check(xyz.dtype in (torch.float32, torch.float64),
+                 lambda: f"{_OP_NAME}: xyz must be float32 or float64, got {xyz.dtype}")
+    torch._check(batch_idx.dim() == 1, lambda: f"{_OP_NAME}: batch_idx must have shape [N], got {batch_idx.shape}")
+    torch._check(batch_idx.shape[0] == xyz.shape[0],
+                 lambda: f"{_OP_NAME}: batch_idx must have shape [N] = [{xyz.shape[0]}], got {batch_idx.shape}")
+    torch._check(batch_idx.dtype == torch.int64, lambda: f"{_OP_NAME}: batch_idx must be int64, got {batch_idx.dtype}")
+    num_pairs = torch.library.get_ctx().new_dynamic_size()
+    return xyz.new_empty(num_pairs, dtype=torch.long), xyz.new_empty(num_pairs, dtype=torch.long)
 
 
 def _check_inputs(xyz, batch_idx, radius) -> None:
@@ -46,9 +46,7 @@ def _check_inputs(xyz, batch_idx, radius) -> None:
         raise TypeError(f"radius_neighbors: batch_idx must be int64, got {batch_idx.dtype}")
     if batch_idx.device != xyz.device:
         raise ValueError(f"radius_neighbors: batch_idx is on {batch_idx.device} but xyz is on {xyz.device}")
-    # Under torch.compile(dynamic=True) a float argument is symbolic and `math.isfinite` would break the graph;
-    # the value was already checked by the eager call that any compiled model is first built and run with.
-    if torch.compiler.is_compiling():
+    if dispatch.tracing():  # see dispatch: the radius was checked eagerly, and may be symbolic now
         return
     if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not math.isfinite(radius) or radius <= 0:
         raise ValueError(f"radius_neighbors: radius must be a finite number > 0, got {radius!r}")
@@ -79,13 +77,19 @@ def radius_neighbors(xyz: torch.Tensor, batch_idx: Optional[torch.Tensor], radiu
     if batch_idx is None and isinstance(xyz, torch.Tensor):
         batch_idx = torch.zeros(xyz.shape[0], dtype=torch.long, device=xyz.device)
     _check_inputs(xyz, batch_idx, radius)
-    if backend not in _BACKENDS:
-        raise ValueError(f"radius_neighbors: backend must be one of {_BACKENDS}, got {backend!r}")
+    backend = dispatch.resolve_backend(_OP_NAME, backend, xyz.device)
     if backend == "torch":
         return radius_neighbors_ref(xyz, batch_idx, float(radius))
-    device_type = xyz.device.type if backend == "auto" else backend
-    if device_type != xyz.device.type:
-        raise ValueError(f"radius_neighbors: backend '{backend}' but xyz is on {xyz.device}")
-    if not torch.compiler.is_compiling():  # the check reads build info, which tracing need not see
-        _library.require_backend(device_type, _OP_NAME)
+    if not dispatch.tracing():
+        dispatch.require_backend(backend, _OP_NAME)
     return torch.ops.rgd3d_plugin.radius_neighbors(xyz.detach(), batch_idx, float(radius))
+
+
+def _register() -> None:
+    """Fake kernel of the compiled op; a no-op when the library is not built (calling the op then explains)."""
+    if not dispatch.load_library()[0]:
+        return
+    torch.library.register_fake("rgd3d_plugin::radius_neighbors")(_fake)
+
+
+_register()

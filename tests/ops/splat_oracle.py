@@ -1,4 +1,4 @@
-"""Float64 loop oracle of the BEV Gaussian splat, transcribed from the op's contract (issue 2 / docs/ops.md).
+"""Float64 loop oracle of the BEV Gaussian splat, transcribed from the op's contract (docs/ops.md, ref §12).
 
 Deliberately naive: one Python loop over pixels and, inside, over the batch item's Gaussians in compositing
 order, with scalar torch maths so that autograd gives the reference gradients. Use at tiny sizes only.
@@ -15,6 +15,12 @@ def _rotation(q):
         torch.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)]),
         torch.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]),
     ])
+
+
+def _compositing_key(g):
+    """z descending (NaN last), then x ascending, then y ascending; one position keeps the input order."""
+    z_key = (1, 0.0) if math.isnan(g["z"]) else (0, -g["z"])
+    return (*z_key, g["x"], g["y"], g["index"])
 
 
 def oracle_splat(means, scales, rotations, opacities, features, batch_idx, batch_size, bev_range, bev_shape,
@@ -37,10 +43,11 @@ def oracle_splat(means, scales, rotations, opacities, features, batch_idx, batch
         gaussians.append(dict(
             u=(means[i, 0] - xmin) / dx - 0.5, v=(means[i, 1] - ymin) / dy - 0.5,
             inv=(c / det, -b / det, a / det), radius=math.ceil(3 * math.sqrt(lam)),
-            z=float(means[i, 2].detach()), batch=int(batch_idx[i]), index=i))
+            x=float(means[i, 0].detach()), y=float(means[i, 1].detach()), z=float(means[i, 2].detach()),
+            batch=int(batch_idx[i]), index=i))
     pixels = []
     for bi in range(batch_size):
-        mine = sorted((g for g in gaussians if g["batch"] == bi), key=lambda g: (-g["z"], g["index"]))
+        mine = sorted((g for g in gaussians if g["batch"] == bi), key=_compositing_key)
         for r in range(height):
             for col in range(width):
                 acc = torch.zeros(channels, dtype=torch.float64)

@@ -38,7 +38,7 @@ def _op_args(dtype=torch.float32, requires_grad=False):
     means2d, cov2d = project_gaussians_bev(means, scales, rotations, RANGE, SHAPE, 0.3)
     tensors = [means2d.detach(), cov2d.detach(), opacities, features]
     tensors = [t.clone().requires_grad_(requires_grad) for t in tensors]
-    return (*tensors, means[:, 2].clone(), batch_idx, 2, SHAPE[0], SHAPE[1], 1 / 255, 0.99, 1e-4)
+    return (*tensors, means.clone(), batch_idx, 2, SHAPE[0], SHAPE[1], 1 / 255, 0.99, 1e-4)
 
 
 @pytest.mark.parametrize("requires_grad", [False, True])

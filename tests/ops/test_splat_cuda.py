@@ -76,7 +76,7 @@ def test_cuda_backward_reports_non_determinism():
 
 def test_cuda_is_float32_only():
     *floats, batch_idx = [t.cuda() for t in gaussians(5, 2, 1)]
-    with pytest.raises(RuntimeError, match="float32 only"):
+    with pytest.raises(TypeError, match="float32 only"):
         bev_gaussian_splat(*[t.double() for t in floats], batch_idx, 1, RANGE, SHAPE, backend="cuda")
 
 
@@ -84,8 +84,32 @@ def test_cuda_opcheck():
     *floats, batch_idx = [t.cuda() for t in gaussians(60, 4, 2)]
     from rgd3d_plugin.ops.bev_gaussian_splat_ref import project_gaussians_bev
     means2d, cov2d = project_gaussians_bev(floats[0], floats[1], floats[2], RANGE, SHAPE, 0.3)
-    args = (means2d, cov2d, floats[3].requires_grad_(), floats[4].requires_grad_(), floats[0][:, 2].contiguous(),
+    args = (means2d, cov2d, floats[3].requires_grad_(), floats[4].requires_grad_(), floats[0].clone(),
             batch_idx, 2, SHAPE[0], SHAPE[1], 1 / 255, 0.99, 1e-4)
     # test_autograd_registration compares against itself; the atomics keep results equal to within rounding.
     torch.library.opcheck(torch.ops.rgd3d_plugin._bev_gaussian_splat_fwd, args,
                           test_utils=("test_schema", "test_faketensor", "test_aot_dispatch_static"))
+
+
+def test_cuda_tie_order_matches_cpu_and_ignores_input_order():
+    # Heights and x on coarse grids, as real radar frames have (TJ4D: 16 to 18 points per z value), distinct
+    # positions: the two CUB passes must give the CPU's order (z descending, x, then y ascending).
+    tensors = gaussians(600, 8, 2, seed=4)
+    tensors[0][:, 2] = torch.round(tensors[0][:, 2] * 2) / 2
+    tensors[0][:, 0] = torch.round(tensors[0][:, 0])
+    assert len({tuple(p) for p in tensors[0].tolist()}) == 600
+    out_cpu, grads_cpu = run(tensors, 2, "cpu", "cpu")
+    out_gpu, grads_gpu = run(tensors, 2, "cuda", "cuda")
+    assert_rel(out_gpu, out_cpu, 1e-5, "forward")
+    for name, a, b in zip(["means", "scales", "rotations", "opacities", "features"], grads_gpu, grads_cpu):
+        assert_rel(a, b, 1e-4, name)
+    perm = torch.randperm(600, generator=torch.Generator().manual_seed(5))
+    out_perm, _ = run([t[perm] for t in tensors], 2, "cuda", "cuda")
+    assert torch.equal(out_perm, out_gpu)  # the forward is deterministic: the same arithmetic in the same order
+
+
+def test_cuda_batch_idx_out_of_range_raises_like_cpu():
+    *floats, batch_idx = [t.cuda() for t in gaussians(20, 2, 2)]
+    batch_idx[7] = 2
+    with pytest.raises(ValueError, match=r"batch_idx\[7\] = 2 is outside \[0, 2\)"):
+        bev_gaussian_splat(*floats, batch_idx, 2, RANGE, SHAPE, backend="cuda", check_values=False)

@@ -2,8 +2,7 @@
 import pytest
 import torch
 
-from rgd3d_plugin.ops import bev_gaussian_splat, build_info
-from rgd3d_plugin.ops._library import require_backend
+from rgd3d_plugin.ops import bev_gaussian_splat, build_info, require_backend
 
 RANGE, SHAPE = (0.0, -4.0, 8.0, 4.0), (16, 16)
 
@@ -31,15 +30,15 @@ def nan_at(t, index=0):
 
 BAD = [
     ("means", lambda t: t[:, :2], ValueError, r"means must have shape \[N, 3\]"),
-    ("means", lambda t: t.long(), ValueError, r"means must have dtype"),
+    ("means", lambda t: t.long(), TypeError, r"means must have dtype"),
     ("scales", lambda t: t[:4], ValueError, r"scales must have shape \[N, 3\] with N = 5"),
-    ("scales", lambda t: t.double(), ValueError, r"scales must have dtype torch.float32"),
+    ("scales", lambda t: t.double(), TypeError, r"scales must have dtype torch.float32"),
     ("rotations", lambda t: t[:, :3], ValueError, r"rotations must have shape \[N, 4\]"),
     ("opacities", lambda t: t[:, None], ValueError, r"opacities must have shape \[N\]"),
     ("features", lambda t: t[:, 0], ValueError, r"features must have shape \[N, C\]"),
     ("features", lambda t: t[:, :0], ValueError, r"features must have C >= 1"),
     ("features", lambda t: t.to("meta"), ValueError, r"features is on meta"),
-    ("batch_idx", lambda t: t.int(), ValueError, r"batch_idx must have dtype torch.int64"),
+    ("batch_idx", lambda t: t.int(), TypeError, r"batch_idx must have dtype torch.int64"),
     ("batch_idx", lambda t: t + 1, ValueError, r"batch_idx has values outside \[0, 2\)"),
     ("batch_idx", lambda t: t - 1, ValueError, r"batch_idx has values outside"),
     ("means", lambda t: t.numpy(), TypeError, r"means must be a Tensor"),
@@ -86,12 +85,20 @@ def test_bad_option_raises_naming_it(option, value, match):
 
 
 def test_value_checks_can_be_switched_off():
-    # NaN features pass through when the checks are off (NaN only where they land); bad batch_idx still
-    # cannot corrupt memory: the compiled kernel guards it.
+    # NaN features pass through when the checks are off (NaN only where they land).
     out = bev_gaussian_splat(**with_(features=lambda t: nan_at(t, 0)), check_values=False)
     assert out.isnan().any() and not out.isnan().all()
-    with pytest.raises(RuntimeError, match=r"batch_idx\[\d\] = 2 is outside \[0, 2\)"):
-        bev_gaussian_splat(**with_(batch_idx=lambda t: t + 1), check_values=False)
+
+
+@pytest.mark.parametrize("backend", ["cpu", "torch"])
+@pytest.mark.parametrize("change, first_bad", [(lambda t: t + 1, 1), (lambda t: t.index_fill(0, torch.tensor([3]), -4), 3)])
+def test_batch_idx_out_of_range_raises_on_every_backend_without_value_checks(backend, change, first_bad):
+    # good() has batch_idx [0, 1, 1, 0, 1] and B = 2: +1 puts index 1 (value 2) first out of range; the fill
+    # puts -4 at index 3 only. Every backend names the first bad index and its value, never drops the Gaussian.
+    kwargs = with_(batch_idx=change)
+    value = int(kwargs["batch_idx"][first_bad])
+    with pytest.raises(ValueError, match=rf"batch_idx\[{first_bad}\] = {value} is outside \[0, 2\)"):
+        bev_gaussian_splat(**kwargs, check_values=False, backend=backend)
 
 
 def test_non_finite_geometry_is_culled_when_unchecked():
@@ -103,29 +110,51 @@ def test_non_finite_geometry_is_culled_when_unchecked():
     torch.testing.assert_close(out, ref)
 
 
-def test_compiled_op_checks_its_arguments():
+def _raw_args(**changes):
+    """Arguments of the compiled forward op; `changes` replaces some by name."""
     args = good()
     n = 5
-    m2, cov = torch.zeros(n, 2), torch.ones(n, 3)
-    ops = torch.ops.rgd3d_plugin
-    common = (args["batch_size"], 16, 16, 1 / 255, 0.99, 1e-4)
-    with pytest.raises(RuntimeError, match=r"means2d must have shape \[5, 2\]"):
-        ops._bev_gaussian_splat_fwd(m2[:, :1], cov, args["opacities"], args["features"], torch.zeros(n),
-                                    args["batch_idx"], *common)
-    with pytest.raises(RuntimeError, match=r"cov2d has dtype Double"):
-        ops._bev_gaussian_splat_fwd(m2, cov.double(), args["opacities"], args["features"], torch.zeros(n),
-                                    args["batch_idx"], *common)
-    with pytest.raises(RuntimeError, match=r"batch_idx must be int64"):
-        ops._bev_gaussian_splat_fwd(m2, cov, args["opacities"], args["features"], torch.zeros(n),
-                                    args["batch_idx"].int(), *common)
-    out, final_t, n_contrib = ops._bev_gaussian_splat_fwd(m2, cov, args["opacities"], args["features"],
-                                                          torch.zeros(n), args["batch_idx"], *common)
-    with pytest.raises(RuntimeError, match=r"grad_out must be Float \[2, 3, 16, 16\]"):
-        ops._bev_gaussian_splat_bwd(out[:1], m2, cov, args["opacities"], args["features"], torch.zeros(n),
-                                    args["batch_idx"], final_t, n_contrib, *common[:-1])
-    with pytest.raises(RuntimeError, match=r"n_contrib must be int32"):
-        ops._bev_gaussian_splat_bwd(out, m2, cov, args["opacities"], args["features"], torch.zeros(n),
-                                    args["batch_idx"], final_t, n_contrib.long(), *common[:-1])
+    raw = dict(means2d=torch.zeros(n, 2), cov2d=torch.ones(n, 3), opacities=args["opacities"],
+               features=args["features"], means3d=torch.zeros(n, 3), batch_idx=args["batch_idx"])
+    raw.update(changes)
+    return (*raw.values(), args["batch_size"], 16, 16, 1 / 255, 0.99, 1e-4)
+
+
+FWD_BAD = [
+    (dict(means2d=torch.zeros(5, 1)), ValueError, r"means2d must have shape \[5, 2\]"),
+    (dict(means3d=torch.zeros(5)), ValueError, r"means3d must have shape \[5, 3\]"),
+    (dict(opacities=torch.ones(4)), ValueError, r"opacities must have shape \[5\]"),
+    (dict(cov2d=torch.ones(5, 3, dtype=torch.float64)), TypeError, r"cov2d has dtype Double"),
+    (dict(batch_idx=torch.zeros(5, dtype=torch.int32)), TypeError, r"batch_idx must be int64"),
+    (dict(features=torch.zeros(5, 3, dtype=torch.float16)), TypeError, r"features must be float32 or float64"),
+]
+
+
+@pytest.mark.parametrize("changes, error, match", FWD_BAD)
+def test_compiled_op_checks_its_arguments(changes, error, match):
+    with pytest.raises(error, match=match):
+        torch.ops.rgd3d_plugin._bev_gaussian_splat_fwd(*_raw_args(**changes))
+
+
+def test_compiled_backward_checks_its_arguments():
+    args = _raw_args()
+    out, final_t, n_contrib = torch.ops.rgd3d_plugin._bev_gaussian_splat_fwd(*args)
+    bwd = torch.ops.rgd3d_plugin._bev_gaussian_splat_bwd
+    with pytest.raises(ValueError, match=r"grad_out must be Float \[2, 3, 16, 16\]"):
+        bwd(out[:1], *args[:6], final_t, n_contrib, *args[6:11])
+    with pytest.raises(TypeError, match=r"n_contrib must be Int \[2, 16, 16\]"):
+        bwd(out, *args[:6], final_t, n_contrib.long(), *args[6:11])
+
+
+@pytest.mark.parametrize("changes, match", [(changes, match) for changes, _, match in FWD_BAD[:3]])
+def test_fake_kernel_checks_shapes(changes, match):
+    # Under FakeTensorMode (what torch.compile traces with) the registered fake kernel raises for the same shapes
+    # (torch._check raises RuntimeError).
+    from torch._subclasses.fake_tensor import FakeTensorMode
+    with FakeTensorMode() as mode:
+        args = [mode.from_tensor(a) if isinstance(a, torch.Tensor) else a for a in _raw_args(**changes)]
+        with pytest.raises(RuntimeError, match=match):
+            torch.ops.rgd3d_plugin._bev_gaussian_splat_fwd(*args)
 
 
 @pytest.mark.skipif(build_info()["cuda"], reason="this build has the CUDA backend")

@@ -1,13 +1,25 @@
-"""Compiled CPU and torch backends of bev_gaussian_splat against the float64 loop oracle: forward and gradients."""
+"""Compiled CPU and torch backends of bev_gaussian_splat against the float64 loop oracle: forward and gradients.
+
+Every test runs once per CPU code path this machine has (baseline and AVX2, see cpu_capabilities.py).
+"""
 import pytest
 import torch
+from cpu_capabilities import runnable_capabilities
 from splat_oracle import oracle_splat
 
-from rgd3d_plugin.ops import bev_gaussian_splat
+from rgd3d_plugin.ops import bev_gaussian_splat, build_info
 
 BEV_RANGE = (-2.0, -1.0, 2.0, 1.5)  # 0.25 m pixels on a 10 x 16 map
 BEV_SHAPE = (10, 16)
 BACKENDS = ["cpu", "torch"]
+
+
+@pytest.fixture(autouse=True, params=runnable_capabilities())
+def cpu_capability(request, monkeypatch):
+    """Runs the test on one CPU code path of the compiled backend."""
+    monkeypatch.setenv("RGD3D_CPU_CAPABILITY", request.param)
+    assert build_info()["cpu_capability"] == request.param
+    return request.param
 
 
 def random_gaussians(n, channels, batch_size, seed, dtype=torch.float64, items=None, bev_range=BEV_RANGE):
@@ -91,14 +103,38 @@ def test_float32_gradients_close_to_float64_oracle():
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_equal_heights_composite_in_input_order(backend):
+def test_equal_heights_match_oracle(backend):
     tensors = random_gaussians(8, 2, 1, seed=3)
     tensors[0][:, 2] = 0.25
+    tensors[0][4:, 0] = tensors[0][:4, 0]  # equal x too: y decides
     out = bev_gaussian_splat(*tensors, 1, BEV_RANGE, BEV_SHAPE, backend=backend)
     torch.testing.assert_close(out, oracle_of(tensors, 1), rtol=1e-10, atol=1e-10)
-    # Reversing the input reverses the compositing order, so the map changes.
+    # Reversing the input leaves the compositing order, and so the map, as it was.
     flipped = [t.flip(0) for t in tensors]
-    assert (bev_gaussian_splat(*flipped, 1, BEV_RANGE, BEV_SHAPE, backend=backend) - out).abs().max() > 1e-3
+    assert torch.equal(bev_gaussian_splat(*flipped, 1, BEV_RANGE, BEV_SHAPE, backend=backend), out)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("axis", [0, 1])
+def test_equal_heights_composite_by_x_then_y_closed_form(backend, axis):
+    # Three isotropic opacity-0.6 Gaussians at one height, 0.1 m apart along x (axis 0; y equal) or along y
+    # (axis 1; x equal) around pixel (2, 3) of a 1 m grid, given in the order 2, 0, 1. alpha_k = 0.6 exp(-d_k² / 2σ²)
+    # with σ² = s² + eps2d, and they composite by ascending x (then y): F = a0 f0 + (1 - a0) a1 f1 + (1 - a0)(1 - a1) a2 f2.
+    s, eps2d, o = 0.5, 0.3, 0.6
+    offsets = torch.tensor([-0.1, 0.0, 0.1], dtype=torch.float64)
+    means = torch.tensor([[3.5, 2.5, 1.0]] * 3, dtype=torch.float64)
+    means[:, axis] += offsets
+    features = torch.tensor([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], dtype=torch.float64) * torch.tensor([[1.0], [10.0], [100.0]])
+    alpha = o * torch.exp(-offsets ** 2 / (2 * (s * s + eps2d)))
+    weights = torch.stack([alpha[0], (1 - alpha[0]) * alpha[1], (1 - alpha[0]) * (1 - alpha[1]) * alpha[2]])
+    expected = (weights[:, None] * features).sum(0)
+    given = torch.tensor([2, 0, 1])
+    pixel = bev_gaussian_splat(means[given], torch.full((3, 3), s, dtype=torch.float64),
+                               torch.tensor([[1.0, 0, 0, 0]] * 3, dtype=torch.float64),
+                               torch.full((3,), o, dtype=torch.float64), features[given],
+                               torch.zeros(3, dtype=torch.long), 1, (0, 0, 8, 6), (6, 8), eps2d=eps2d,
+                               backend=backend)[0, :, 2, 3]
+    torch.testing.assert_close(pixel, expected, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -49,21 +49,54 @@ def test_output_and_gradients_finite_for_valid_gaussians(g):
         assert all(torch.isfinite(t).all() for t in grads)
 
 
-@settings(max_examples=40, deadline=None)
-@given(gaussians(), st.randoms(use_true_random=False))
-def test_permuting_gaussians_with_distinct_heights_keeps_the_map(g, rnd):
-    *floats, batch_idx = g
-    n = len(batch_idx)
-    floats[0][:, 2] = torch.randperm(n, generator=torch.Generator().manual_seed(rnd.randint(0, 999))).double()
+@st.composite
+def tied_gaussians(draw, max_n=24, channels=3):
+    """Gaussians at distinct positions (x, y, z) with many exact ties: z from 3 values (-0 equals +0), as TJ4D
+    frames have 16 to 18 points per z value, and x from 4, so that x and then y must break the ties."""
+    z_values = st.sampled_from([0.0, -0.0, 0.5, -1.25])
+    x_values = st.sampled_from([-1.0, 0.0, 0.5, 1.75])
+    y_values = st.floats(-2.5, 3.0, allow_nan=False, allow_infinity=False) | st.sampled_from([0.0, 1.0])
+    # unique: no two share a position (0.0 == -0.0, so those count as one position too)
+    positions = draw(st.lists(st.tuples(x_values, y_values, z_values), min_size=1, max_size=max_n, unique=True))
+    n = len(positions)
+    gen = torch.Generator().manual_seed(draw(st.integers(0, 2 ** 31 - 1)))
+    means = torch.tensor(positions, dtype=torch.float64)
+    return [means, 0.2 + 0.5 * torch.rand(n, 3, generator=gen, dtype=torch.float64),
+            torch.randn(n, 4, generator=gen, dtype=torch.float64),
+            0.3 + 0.7 * torch.rand(n, generator=gen, dtype=torch.float64),
+            torch.randn(n, channels, generator=gen, dtype=torch.float64),
+            torch.randint(0, 2, (n,), generator=gen)]
+
+
+def _splat_and_grads(tensors, backend, cotangent):
+    *floats, batch_idx = tensors
+    leaves = [t.clone().requires_grad_() for t in floats]
+    out = bev_gaussian_splat(*leaves, batch_idx, 2, RANGE, SHAPE, backend=backend)
+    return out.detach(), torch.autograd.grad((out * cotangent).sum(), leaves, allow_unused=True,
+                                             materialize_grads=True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(tied_gaussians(), st.randoms(use_true_random=False))
+def test_any_permutation_of_distinct_positions_gives_the_same_map_and_gradients(g, rnd):
+    n = len(g[-1])
     perm = torch.tensor(rnd.sample(range(n), n), dtype=torch.long)
+    inverse = torch.argsort(perm)
+    cotangent = torch.randn(2, 3, *SHAPE, dtype=torch.float64, generator=torch.Generator().manual_seed(n))
+    outs = {}
     for backend in ("cpu", "torch"):
-        out = bev_gaussian_splat(*floats, batch_idx, 2, RANGE, SHAPE, backend=backend)
-        permuted = bev_gaussian_splat(*[t[perm] for t in floats], batch_idx[perm], 2, RANGE, SHAPE, backend=backend)
-        # Same compositing order per pixel, hence the same arithmetic: bit-identical on the CPU backend.
-        if backend == "cpu":
-            assert torch.equal(out, permuted)
-        else:
-            torch.testing.assert_close(out, permuted, rtol=1e-12, atol=1e-12)
+        out, grads = _splat_and_grads(g, backend, cotangent)
+        out_p, grads_p = _splat_and_grads([t[perm] for t in g], backend, cotangent)
+        # The compositing order depends only on the Gaussians' own values, so every pixel does the same
+        # arithmetic in the same order: bit-identical maps and (permuted back) gradients.
+        assert torch.equal(out_p, out), backend
+        for name, a, b in zip(("means", "scales", "rotations", "opacities", "features"), grads_p, grads):
+            assert torch.equal(a[inverse], b), f"{backend}: gradient of {name}"
+        outs[backend] = out, grads
+    (cpu, cpu_grads), (ref, ref_grads) = outs["cpu"], outs["torch"]
+    torch.testing.assert_close(cpu, ref, rtol=1e-9, atol=1e-9 * max(1.0, float(ref.abs().max())))
+    for a, b in zip(cpu_grads, ref_grads):
+        torch.testing.assert_close(a, b, rtol=1e-7, atol=1e-9 * max(1.0, float(b.abs().max())))
 
 
 @settings(max_examples=25, deadline=None)
@@ -101,24 +134,3 @@ def test_cpu_backend_is_deterministic_across_runs_and_thread_counts():
     assert torch.equal(out_a, out_b) and torch.equal(out_a, out_c)
     for a, b, c in zip(grads_a, grads_b, grads_c):
         assert torch.equal(a, b) and torch.equal(a, c)
-
-
-def test_generic_and_avx2_cpu_code_agree(tmp_path):
-    # The CPU kernel picks AVX2 + FMA code at run time; RGD3D_SPLAT_NO_AVX2=1 forces the generic code.
-    import os
-    import subprocess
-    import sys
-
-    script = (
-        "import sys, torch\n"
-        f"sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
-        "from test_splat_properties import _run_cpu\n"
-        "out, grads = _run_cpu(2)\n"
-        f"torch.save([out, *grads], {str(tmp_path / 'generic.pt')!r})\n"
-    )
-    env = dict(os.environ, RGD3D_SPLAT_NO_AVX2="1")
-    subprocess.run([sys.executable, "-c", script], env=env, check=True, timeout=120)
-    generic = [t.detach() for t in torch.load(tmp_path / "generic.pt")]
-    out, grads = _run_cpu(2)
-    for got, want in zip([out.detach(), *grads], generic):
-        torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-5 * float(want.abs().max()))

@@ -1,6 +1,7 @@
-// CPU kernels of the BEV Gaussian splat: tile binning, then per-tile compositing in parallel over tiles.
-// Deterministic: the forward composites each pixel in a fixed order, and the backward writes each
-// (tile, Gaussian) instance's partial gradients into its own slot, reduced per Gaussian in tile order.
+// CPU kernels of the BEV Gaussian splat: tile binning here, then per-tile compositing in parallel over tiles
+// (capability/bev_gaussian_splat_tiles.cpp, the variant for this CPU). Deterministic: the forward composites each
+// pixel in a fixed order, and the backward writes each (tile, Gaussian) instance's partial gradients into its own
+// slot, reduced per Gaussian in tile order.
 #include <ATen/ATen.h>
 #include <ATen/Dispatch.h>
 #include <ATen/Parallel.h>
@@ -8,47 +9,26 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <numeric>
 #include <tuple>
 #include <type_traits>
 #include <vector>
 
-#if defined(__SSE2__)
-#include <xmmintrin.h>
-#endif
 #if defined(__linux__)
 #include <sys/mman.h>
 #endif
 
-// FP exceptions are never inspected here. Without trapping-math GCC if-converts the clamps of the per-row alpha
-// loop and vectorises it (same values); placed before the splat maths so that it covers them.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC optimize("no-trapping-math")
-#endif
-
 #include "ops/bev_gaussian_splat.h"
 #include "ops/bev_gaussian_splat_math.h"
+#include "ops/cpu/bev_gaussian_splat_tiles.h"
+#include "ops/cpu/cpu_capability.h"
 
 namespace rgd3d_plugin {
 namespace {
 
 using splat::kTileSize;
 using splat::Splat2D;
-
-// Which Gaussians each (batch item, tile) composites, in compositing order (descending depth, then input order).
-template <typename T>
-struct Binning {
-  int64_t tiles_x = 0;
-  int64_t tiles_per_item = 0;
-  std::vector<Splat2D<T>> splats;   // [N]
-  std::vector<int64_t> tile_begin;  // [B * tiles_per_item + 1] into the instance arrays
-  std::vector<int32_t> inst_gauss;  // [I] the Gaussian of each (tile, Gaussian) instance, tile-major
-  std::vector<int64_t> inst_slot;   // [I] the instance's slot in Gaussian-major order (backward partials)
-  std::vector<int64_t> gauss_begin; // [N + 1] first slot of each Gaussian
-  std::vector<double> reach;        // [N] 2 (ln(opacity / alpha_min) + margin), or +inf: see row_reach
-};
 
 // Outside the ellipse  d^T conic d <= reach  of a Gaussian, opacity * exp(power) < alpha_min, so those pixels of
 // its support square are skipped without changing any alpha. The margin (in power units) covers the float
@@ -65,12 +45,12 @@ double row_reach(const Splat2D<T>& s, double alpha_min) {
 }
 
 template <typename T>
-Binning<T> bin_gaussians(const T* means2d, const T* cov2d, const T* opacities, const T* depth,
+Binning<T> bin_gaussians(const T* means2d, const T* cov2d, const T* opacities, const T* means3d,
                          const int64_t* batch_idx, int64_t n, int64_t batch_size, int64_t height, int64_t width,
                          double alpha_min) {
-  for (int64_t i = 0; i < n; ++i) {  // memory safety: checked here even when Python skips its value checks
-    TORCH_CHECK(batch_idx[i] >= 0 && batch_idx[i] < batch_size, "bev_gaussian_splat: batch_idx[", i, "] = ",
-                batch_idx[i], " is outside [0, ", batch_size, ")");
+  for (int64_t i = 0; i < n; ++i) {  // every backend raises this, even when Python skips its value checks
+    TORCH_CHECK_VALUE(batch_idx[i] >= 0 && batch_idx[i] < batch_size, "bev_gaussian_splat: batch_idx[", i, "] = ",
+                      batch_idx[i], " is outside [0, ", batch_size, ")");
   }
   Binning<T> bin;
   bin.tiles_x = (width + kTileSize - 1) / kTileSize;
@@ -97,11 +77,11 @@ Binning<T> bin_gaussians(const T* means2d, const T* cov2d, const T* opacities, c
   for (int64_t i = 0; i < n; ++i) {
     if (touched[i] > 0) order.push_back(i);
   }
-  // NaN depths (possible only with the value checks off) sort last instead of breaking the ordering.
-  auto key = [&](int64_t i) { return depth[i] == depth[i] ? depth[i] : -std::numeric_limits<T>::infinity(); };
+  // Equal positions keep their input order (stable). NaN heights (possible only with the value checks off) sort
+  // last instead of breaking the ordering.
   std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
     if (batch_idx[a] != batch_idx[b]) return batch_idx[a] < batch_idx[b];
-    return key(a) > key(b);
+    return splat::composites_before(means3d + 3 * a, means3d + 3 * b);
   });
 
   const int64_t num_tiles = batch_size * bin.tiles_per_item;
@@ -130,30 +110,13 @@ Binning<T> bin_gaussians(const T* means2d, const T* cov2d, const T* opacities, c
   return bin;
 }
 
-#define RGD3D_SPLAT_ISA generic
-#include "ops/cpu/bev_gaussian_splat_tiles.h"
-#undef RGD3D_SPLAT_ISA
-
-// The same tile code for AVX2 + FMA (8-wide channel loops), chosen at run time where the CPU has them.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#pragma GCC push_options
-#pragma GCC target("avx2,fma")
-#define RGD3D_SPLAT_ISA avx2
-#include "ops/cpu/bev_gaussian_splat_tiles.h"
-#undef RGD3D_SPLAT_ISA
-#pragma GCC pop_options
-#define RGD3D_SPLAT_HAVE_AVX2 1
+// The per-tile kernels of the CPU capability in use (cpu_capability.h).
+template <typename T>
+TileKernels<T> tile_kernels() {
+#if defined(RGD3D_HAVE_CPU_AVX2)
+  if (cpu_capability() == CpuCapability::kAvx2) return cpu_avx2::tile_kernels<T>();
 #endif
-
-// RGD3D_SPLAT_NO_AVX2=1 forces the generic code (tests compare the two).
-bool use_avx2() {
-#if defined(RGD3D_SPLAT_HAVE_AVX2)
-  static const bool supported = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
-                                std::getenv("RGD3D_SPLAT_NO_AVX2") == nullptr;
-  return supported;
-#else
-  return false;
-#endif
+  return cpu_default::tile_kernels<T>();
 }
 
 // Asks Linux to back a large, freshly allocated output with transparent huge pages (where THP is in "madvise"
@@ -171,36 +134,36 @@ void advise_huge_pages(const at::Tensor& t) {
 
 std::tuple<at::Tensor, at::Tensor, at::Tensor> splat_fwd_cpu(const at::Tensor& means2d, const at::Tensor& cov2d,
                                                              const at::Tensor& opacities, const at::Tensor& features,
-                                                             const at::Tensor& depth, const at::Tensor& batch_idx,
+                                                             const at::Tensor& means3d, const at::Tensor& batch_idx,
                                                              int64_t batch_size, int64_t height, int64_t width,
                                                              double alpha_min, double alpha_max, double t_min) {
-  check_splat_args(means2d, cov2d, opacities, features, depth, batch_idx, batch_size, height, width);
+  check_splat_args(means2d, cov2d, opacities, features, means3d, batch_idx, batch_size, height, width);
   const int64_t n = features.size(0), channels = features.size(1);
   auto out = at::empty({batch_size, channels, height, width}, features.options());
   advise_huge_pages(out);
   auto final_t = at::empty({batch_size, height, width}, features.options());
   auto n_contrib = at::empty({batch_size, height, width}, features.options().dtype(at::kInt));
   const auto m2 = means2d.contiguous(), cv = cov2d.contiguous(), op = opacities.contiguous();
-  const auto ft = features.contiguous(), dp = depth.contiguous(), bi = batch_idx.contiguous();
+  const auto ft = features.contiguous(), m3 = means3d.contiguous(), bi = batch_idx.contiguous();
   AT_DISPATCH_FLOATING_TYPES(features.scalar_type(), "bev_gaussian_splat_fwd_cpu", [&] {
     const auto bin = bin_gaussians<scalar_t>(m2.data_ptr<scalar_t>(), cv.data_ptr<scalar_t>(),
-                                             op.data_ptr<scalar_t>(), dp.data_ptr<scalar_t>(),
+                                             op.data_ptr<scalar_t>(), m3.data_ptr<scalar_t>(),
                                              bi.data_ptr<int64_t>(), n, batch_size, height, width,
                                              alpha_min);
-    auto kernel = use_avx2() ? &avx2::forward_kernel<scalar_t> : &generic::forward_kernel<scalar_t>;
-    kernel(bin, ft.data_ptr<scalar_t>(), channels, batch_size, height, width, static_cast<scalar_t>(alpha_min),
-           static_cast<scalar_t>(alpha_max), static_cast<scalar_t>(t_min), out.data_ptr<scalar_t>(),
-           final_t.data_ptr<scalar_t>(), n_contrib.data_ptr<int32_t>());
+    tile_kernels<scalar_t>().forward(bin, ft.data_ptr<scalar_t>(), channels, batch_size, height, width,
+                                     static_cast<scalar_t>(alpha_min), static_cast<scalar_t>(alpha_max),
+                                     static_cast<scalar_t>(t_min), out.data_ptr<scalar_t>(),
+                                     final_t.data_ptr<scalar_t>(), n_contrib.data_ptr<int32_t>());
   });
   return {out, final_t, n_contrib};
 }
 
 std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> splat_bwd_cpu(
     const at::Tensor& grad_out, const at::Tensor& means2d, const at::Tensor& cov2d, const at::Tensor& opacities,
-    const at::Tensor& features, const at::Tensor& depth, const at::Tensor& batch_idx, const at::Tensor& final_t,
+    const at::Tensor& features, const at::Tensor& means3d, const at::Tensor& batch_idx, const at::Tensor& final_t,
     const at::Tensor& n_contrib, int64_t batch_size, int64_t height, int64_t width, double alpha_min,
     double alpha_max) {
-  check_splat_args(means2d, cov2d, opacities, features, depth, batch_idx, batch_size, height, width);
+  check_splat_args(means2d, cov2d, opacities, features, means3d, batch_idx, batch_size, height, width);
   check_splat_bwd_args(grad_out, features, final_t, n_contrib, batch_size, height, width);
   const int64_t n = features.size(0), channels = features.size(1);
   auto grad_means2d = at::empty({n, 2}, features.options());
@@ -208,18 +171,19 @@ std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> splat_bwd_cpu(
   auto grad_opacities = at::empty({n}, features.options());
   auto grad_features = at::empty({n, channels}, features.options());
   const auto m2 = means2d.contiguous(), cv = cov2d.contiguous(), op = opacities.contiguous();
-  const auto ft = features.contiguous(), dp = depth.contiguous(), bi = batch_idx.contiguous();
+  const auto ft = features.contiguous(), m3 = means3d.contiguous(), bi = batch_idx.contiguous();
   const auto go = grad_out.contiguous(), fin = final_t.contiguous(), nc = n_contrib.contiguous();
   AT_DISPATCH_FLOATING_TYPES(features.scalar_type(), "bev_gaussian_splat_bwd_cpu", [&] {
     const auto bin = bin_gaussians<scalar_t>(m2.data_ptr<scalar_t>(), cv.data_ptr<scalar_t>(),
-                                             op.data_ptr<scalar_t>(), dp.data_ptr<scalar_t>(),
+                                             op.data_ptr<scalar_t>(), m3.data_ptr<scalar_t>(),
                                              bi.data_ptr<int64_t>(), n, batch_size, height, width,
                                              alpha_min);
-    auto kernel = use_avx2() ? &avx2::backward_kernel<scalar_t> : &generic::backward_kernel<scalar_t>;
-    kernel(bin, go.data_ptr<scalar_t>(), cv.data_ptr<scalar_t>(), ft.data_ptr<scalar_t>(), fin.data_ptr<scalar_t>(),
-           nc.data_ptr<int32_t>(), n, channels, batch_size, height, width, static_cast<scalar_t>(alpha_min),
-           static_cast<scalar_t>(alpha_max), grad_means2d.data_ptr<scalar_t>(), grad_cov2d.data_ptr<scalar_t>(),
-           grad_opacities.data_ptr<scalar_t>(), grad_features.data_ptr<scalar_t>());
+    tile_kernels<scalar_t>().backward(bin, go.data_ptr<scalar_t>(), cv.data_ptr<scalar_t>(), ft.data_ptr<scalar_t>(),
+                                      fin.data_ptr<scalar_t>(), nc.data_ptr<int32_t>(), n, channels, batch_size,
+                                      height, width, static_cast<scalar_t>(alpha_min),
+                                      static_cast<scalar_t>(alpha_max), grad_means2d.data_ptr<scalar_t>(),
+                                      grad_cov2d.data_ptr<scalar_t>(), grad_opacities.data_ptr<scalar_t>(),
+                                      grad_features.data_ptr<scalar_t>());
   });
   return {grad_means2d, grad_cov2d, grad_opacities, grad_features};
 }

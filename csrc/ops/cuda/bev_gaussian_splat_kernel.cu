@@ -1,6 +1,7 @@
-// CUDA kernels of the BEV Gaussian splat: per-Gaussian preparation, CUB depth ranking and (tile, depth) key
-// sort, then one 16 x 16 thread block per tile compositing its pixels front to back from shared-memory batches.
-// Plain nvcc: CUDA headers and the shared maths header only.
+// CUDA kernels of the BEV Gaussian splat: per-Gaussian preparation, CUB ranking in compositing order and
+// (tile, rank) key sort, then one 16 x 16 thread block per tile compositing its pixels front to back from
+// shared-memory batches. Plain nvcc: CUDA headers and the shared maths header only. Every CUDA call and launch is
+// checked; its error goes back to the binding, which raises.
 #include <cub/cub.cuh>
 
 #include "ops/bev_gaussian_splat_math.h"
@@ -15,6 +16,13 @@ using Splat = splat::Splat2D<float>;
 
 constexpr int kBlock = kTileSize * kTileSize;  // one thread per pixel of a tile
 constexpr int kChunk = 16;                     // feature channels held in registers per pass
+
+// Returns the error of a CUDA runtime or CUB call, or of the launch just made (cudaGetLastError), to the caller.
+#define RGD3D_CUDA_TRY(expr)                       \
+  do {                                             \
+    const cudaError_t rgd3d_err_ = (expr);         \
+    if (rgd3d_err_ != cudaSuccess) return rgd3d_err_; \
+  } while (0)
 
 // Carves aligned buffers out of one workspace; with base == nullptr it only measures.
 struct Carver {
@@ -33,35 +41,45 @@ struct Geometry {
   Splat* splats;
   int32_t* touched;
   int64_t* offsets;  // inclusive prefix sum of touched
-  uint32_t* depth_key;
-  uint32_t* depth_key_sorted;
-  int32_t* order;
-  int32_t* order_sorted;
-  int32_t* rank;
+  uint32_t* key_y;   // compositing order, pass 1: y ascending
+  uint32_t* key_y_sorted;
+  uint64_t* key_zx;  // pass 2 (stable, so y breaks its ties): z descending << 32 | x ascending
+  uint64_t* key_zx_sorted;
+  int32_t* order;         // 0 .. n - 1
+  int32_t* order_y;       // after pass 1
+  int32_t* order_sorted;  // after pass 2: the Gaussians in compositing order
+  int32_t* rank;          // position of each Gaussian in that order
+  unsigned long long* first_bad;  // smallest i with batch_idx[i] outside [0, B), or all ones
   void* temp;
   size_t temp_bytes;
   size_t bytes;  // the whole workspace
 };
 
-Geometry carve_geometry(void* base, int64_t n) {
+cudaError_t carve_geometry(void* base, int64_t n, Geometry* g) {
   Carver c{static_cast<char*>(base)};
-  Geometry g;
-  g.splats = c.take<Splat>(n);
-  g.touched = c.take<int32_t>(n);
-  g.offsets = c.take<int64_t>(n);
-  g.depth_key = c.take<uint32_t>(n);
-  g.depth_key_sorted = c.take<uint32_t>(n);
-  g.order = c.take<int32_t>(n);
-  g.order_sorted = c.take<int32_t>(n);
-  g.rank = c.take<int32_t>(n);
-  size_t sort_bytes = 0, scan_bytes = 0;
-  cub::DeviceRadixSort::SortPairs(nullptr, sort_bytes, g.depth_key, g.depth_key_sorted, g.order, g.order_sorted,
-                                  static_cast<int>(n));
-  cub::DeviceScan::InclusiveSum(nullptr, scan_bytes, g.touched, g.offsets, static_cast<int>(n));
-  g.temp_bytes = sort_bytes > scan_bytes ? sort_bytes : scan_bytes;
-  g.temp = c.take<char>(g.temp_bytes);
-  g.bytes = c.offset;
-  return g;
+  g->splats = c.take<Splat>(n);
+  g->touched = c.take<int32_t>(n);
+  g->offsets = c.take<int64_t>(n);
+  g->key_y = c.take<uint32_t>(n);
+  g->key_y_sorted = c.take<uint32_t>(n);
+  g->key_zx = c.take<uint64_t>(n);
+  g->key_zx_sorted = c.take<uint64_t>(n);
+  g->order = c.take<int32_t>(n);
+  g->order_y = c.take<int32_t>(n);
+  g->order_sorted = c.take<int32_t>(n);
+  g->rank = c.take<int32_t>(n);
+  g->first_bad = c.take<unsigned long long>(1);
+  size_t sort_y_bytes = 0, sort_zx_bytes = 0, scan_bytes = 0;
+  RGD3D_CUDA_TRY(cub::DeviceRadixSort::SortPairs(nullptr, sort_y_bytes, g->key_y, g->key_y_sorted, g->order,
+                                                 g->order_y, static_cast<int>(n)));
+  RGD3D_CUDA_TRY(cub::DeviceRadixSort::SortPairs(nullptr, sort_zx_bytes, g->key_zx, g->key_zx_sorted, g->order_y,
+                                                 g->order_sorted, static_cast<int>(n)));
+  RGD3D_CUDA_TRY(cub::DeviceScan::InclusiveSum(nullptr, scan_bytes, g->touched, g->offsets, static_cast<int>(n)));
+  g->temp_bytes = sort_y_bytes > sort_zx_bytes ? sort_y_bytes : sort_zx_bytes;
+  g->temp_bytes = g->temp_bytes > scan_bytes ? g->temp_bytes : scan_bytes;
+  g->temp = c.take<char>(g->temp_bytes);
+  g->bytes = c.offset;
+  return cudaSuccess;
 }
 
 struct Binning {
@@ -75,20 +93,19 @@ struct Binning {
   size_t bytes;
 };
 
-Binning carve_binning(void* base, int64_t instances, int64_t num_tiles) {
+cudaError_t carve_binning(void* base, int64_t instances, int64_t num_tiles, Binning* b) {
   Carver c{static_cast<char*>(base)};
-  Binning b;
-  b.keys = c.take<uint64_t>(instances);
-  b.keys_sorted = c.take<uint64_t>(instances);
-  b.gauss = c.take<int32_t>(instances);
-  b.gauss_sorted = c.take<int32_t>(instances);
-  b.ranges = c.take<int2>(num_tiles);
-  b.temp_bytes = 0;
-  cub::DeviceRadixSort::SortPairs(nullptr, b.temp_bytes, b.keys, b.keys_sorted, b.gauss, b.gauss_sorted,
-                                  static_cast<int>(instances));
-  b.temp = c.take<char>(b.temp_bytes);
-  b.bytes = c.offset;
-  return b;
+  b->keys = c.take<uint64_t>(instances);
+  b->keys_sorted = c.take<uint64_t>(instances);
+  b->gauss = c.take<int32_t>(instances);
+  b->gauss_sorted = c.take<int32_t>(instances);
+  b->ranges = c.take<int2>(num_tiles);
+  b->temp_bytes = 0;
+  RGD3D_CUDA_TRY(cub::DeviceRadixSort::SortPairs(nullptr, b->temp_bytes, b->keys, b->keys_sorted, b->gauss,
+                                                 b->gauss_sorted, static_cast<int>(instances)));
+  b->temp = c.take<char>(b->temp_bytes);
+  b->bytes = c.offset;
+  return cudaSuccess;
 }
 
 int tiles_x_of(int width) { return (width + kTileSize - 1) / kTileSize; }
@@ -96,15 +113,18 @@ int tiles_y_of(int height) { return (height + kTileSize - 1) / kTileSize; }
 
 int blocks_for(int64_t count, int threads) { return static_cast<int>((count + threads - 1) / threads); }
 
-// Radix-sortable key that puts higher z first; NaN last.
-__device__ uint32_t descending_depth_key(float z) {
-  if (z != z) return 0xffffffffu;
-  const uint32_t bits = __float_as_uint(z);
-  const uint32_t ascending = (bits & 0x80000000u) ? ~bits : (bits | 0x80000000u);
-  return ~ascending;
+// Radix keys whose unsigned order is the CPU kernel's splat::composites_before (the same order as the comparison
+// of the float values): the sign-magnitude bits mapped onto an unsigned order, -0 as +0, NaN last.
+__device__ uint32_t ascending_key(float v) {
+  if (v != v) return 0xffffffffu;
+  const uint32_t bits = __float_as_uint(v == 0.f ? 0.f : v);
+  return (bits & 0x80000000u) ? ~bits : (bits | 0x80000000u);
 }
 
-__global__ void prepare_kernel(const float* means2d, const float* cov2d, const float* opacities, const float* depth,
+// Higher z first; NaN still last (after -inf, whose key is 0xff800000).
+__device__ uint32_t descending_key(float z) { return z != z ? 0xffffffffu : ~ascending_key(z); }
+
+__global__ void prepare_kernel(const float* means2d, const float* cov2d, const float* opacities, const float* means3d,
                                const int64_t* batch_idx, int64_t n, int64_t batch_size, int height, int width,
                                Geometry g) {
   const int64_t i = blockIdx.x * int64_t(blockDim.x) + threadIdx.x;
@@ -112,10 +132,19 @@ __global__ void prepare_kernel(const float* means2d, const float* cov2d, const f
   Splat& s = g.splats[i];
   const bool hit = splat::prepare_splat(means2d[2 * i], means2d[2 * i + 1], cov2d[3 * i], cov2d[3 * i + 1],
                                         cov2d[3 * i + 2], opacities[i], height, width, &s);
-  const bool ok = hit && batch_idx[i] >= 0 && batch_idx[i] < batch_size;
-  g.touched[i] = ok ? (s.x1 / kTileSize - s.x0 / kTileSize + 1) * (s.y1 / kTileSize - s.y0 / kTileSize + 1) : 0;
-  g.depth_key[i] = descending_depth_key(depth[i]);
+  const bool in_batch = batch_idx[i] >= 0 && batch_idx[i] < batch_size;
+  if (!in_batch) atomicMin(g.first_bad, static_cast<unsigned long long>(i));  // the binding raises
+  g.touched[i] = hit && in_batch ? (s.x1 / kTileSize - s.x0 / kTileSize + 1) * (s.y1 / kTileSize - s.y0 / kTileSize + 1)
+                                 : 0;
+  g.key_y[i] = ascending_key(means3d[3 * i + 1]);
   g.order[i] = static_cast<int32_t>(i);
+}
+
+__global__ void zx_key_kernel(const float* means3d, const int32_t* order_y, int64_t n, uint64_t* key_zx) {
+  const int64_t j = blockIdx.x * int64_t(blockDim.x) + threadIdx.x;
+  if (j >= n) return;
+  const int64_t i = order_y[j];
+  key_zx[j] = (uint64_t(descending_key(means3d[3 * i + 2])) << 32) | ascending_key(means3d[3 * i]);
 }
 
 __global__ void rank_kernel(const int32_t* order_sorted, int64_t n, int32_t* rank) {
@@ -301,51 +330,78 @@ __global__ void conic_to_cov_kernel(const float* cov2d, const float* grad_conic,
                         grad_conic[3 * i + 2], grad_cov2d + 3 * i, grad_cov2d + 3 * i + 1, grad_cov2d + 3 * i + 2);
 }
 
-__global__ void copy_last_kernel(const int64_t* offsets, int64_t n, int64_t* instances) {
-  *instances = n > 0 ? offsets[n - 1] : 0;
+// summary[0]: the number of (tile, Gaussian) instances; summary[1]: the first bad batch_idx position, or -1.
+__global__ void summary_kernel(const int64_t* offsets, const unsigned long long* first_bad, int64_t n,
+                               int64_t* summary) {
+  summary[0] = n > 0 ? offsets[n - 1] : 0;
+  summary[1] = *first_bad == ~0ull ? -1 : static_cast<int64_t>(*first_bad);
 }
 
 }  // namespace
 
-size_t geometry_bytes(int64_t n) { return carve_geometry(nullptr, n).bytes; }
-
-size_t binning_bytes(int64_t instances, int64_t num_tiles) {
-  return carve_binning(nullptr, instances, num_tiles).bytes;
+cudaError_t geometry_bytes(int64_t n, size_t* bytes) {
+  Geometry g;
+  RGD3D_CUDA_TRY(carve_geometry(nullptr, n, &g));
+  *bytes = g.bytes;
+  return cudaSuccess;
 }
 
-cudaError_t prepare_geometry(const float* means2d, const float* cov2d, const float* opacities, const float* depth,
+cudaError_t binning_bytes(int64_t instances, int64_t num_tiles, size_t* bytes) {
+  Binning b;
+  RGD3D_CUDA_TRY(carve_binning(nullptr, instances, num_tiles, &b));
+  *bytes = b.bytes;
+  return cudaSuccess;
+}
+
+cudaError_t prepare_geometry(const float* means2d, const float* cov2d, const float* opacities, const float* means3d,
                              const int64_t* batch_idx, int64_t n, int64_t batch_size, int height, int width,
-                             void* geometry, int64_t* instances, cudaStream_t stream) {
-  Geometry g = carve_geometry(geometry, n);
+                             void* geometry, int64_t* summary, cudaStream_t stream) {
+  Geometry g;
+  RGD3D_CUDA_TRY(carve_geometry(geometry, n, &g));
+  RGD3D_CUDA_TRY(cudaMemsetAsync(g.first_bad, 0xff, sizeof(*g.first_bad), stream));
   constexpr int kThreads = 256;
   if (n > 0) {
-    prepare_kernel<<<blocks_for(n, kThreads), kThreads, 0, stream>>>(means2d, cov2d, opacities, depth, batch_idx, n,
-                                                                    batch_size, height, width, g);
-    // Stable radix sort: equal heights keep the input order.
-    cub::DeviceRadixSort::SortPairs(g.temp, g.temp_bytes, g.depth_key, g.depth_key_sorted, g.order, g.order_sorted,
-                                    static_cast<int>(n), 0, 32, stream);
+    prepare_kernel<<<blocks_for(n, kThreads), kThreads, 0, stream>>>(means2d, cov2d, opacities, means3d, batch_idx,
+                                                                    n, batch_size, height, width, g);
+    RGD3D_CUDA_TRY(cudaGetLastError());
+    // The compositing order (ref §12) by two stable radix sorts, least significant key first: y ascending, then
+    // (z descending, x ascending). Gaussians at one position keep their input order.
+    size_t temp_bytes = g.temp_bytes;
+    RGD3D_CUDA_TRY(cub::DeviceRadixSort::SortPairs(g.temp, temp_bytes, g.key_y, g.key_y_sorted, g.order, g.order_y,
+                                                   static_cast<int>(n), 0, 32, stream));
+    zx_key_kernel<<<blocks_for(n, kThreads), kThreads, 0, stream>>>(means3d, g.order_y, n, g.key_zx);
+    RGD3D_CUDA_TRY(cudaGetLastError());
+    temp_bytes = g.temp_bytes;
+    RGD3D_CUDA_TRY(cub::DeviceRadixSort::SortPairs(g.temp, temp_bytes, g.key_zx, g.key_zx_sorted, g.order_y,
+                                                   g.order_sorted, static_cast<int>(n), 0, 64, stream));
     rank_kernel<<<blocks_for(n, kThreads), kThreads, 0, stream>>>(g.order_sorted, n, g.rank);
-    size_t scan_bytes = g.temp_bytes;
-    cub::DeviceScan::InclusiveSum(g.temp, scan_bytes, g.touched, g.offsets, static_cast<int>(n), stream);
+    RGD3D_CUDA_TRY(cudaGetLastError());
+    temp_bytes = g.temp_bytes;
+    RGD3D_CUDA_TRY(cub::DeviceScan::InclusiveSum(g.temp, temp_bytes, g.touched, g.offsets, static_cast<int>(n),
+                                                 stream));
   }
-  copy_last_kernel<<<1, 1, 0, stream>>>(g.offsets, n, instances);
+  summary_kernel<<<1, 1, 0, stream>>>(g.offsets, g.first_bad, n, summary);
   return cudaGetLastError();
 }
 
 cudaError_t bin_instances(const int64_t* batch_idx, int64_t n, int64_t batch_size, int height, int width,
                           const void* geometry, int64_t instances, void* binning, cudaStream_t stream) {
-  const Geometry g = carve_geometry(const_cast<void*>(geometry), n);
+  Geometry g;
+  RGD3D_CUDA_TRY(carve_geometry(const_cast<void*>(geometry), n, &g));
   const int tiles_x = tiles_x_of(width), tiles_per_item = tiles_x * tiles_y_of(height);
   const int64_t num_tiles = batch_size * tiles_per_item;
-  Binning b = carve_binning(binning, instances, num_tiles);
-  cudaMemsetAsync(b.ranges, 0, num_tiles * sizeof(int2), stream);
-  if (instances == 0) return cudaGetLastError();
+  Binning b;
+  RGD3D_CUDA_TRY(carve_binning(binning, instances, num_tiles, &b));
+  RGD3D_CUDA_TRY(cudaMemsetAsync(b.ranges, 0, num_tiles * sizeof(int2), stream));
+  if (instances == 0) return cudaSuccess;
   constexpr int kThreads = 256;
   duplicate_kernel<<<blocks_for(n, kThreads), kThreads, 0, stream>>>(batch_idx, n, tiles_x, tiles_per_item, g, b);
+  RGD3D_CUDA_TRY(cudaGetLastError());
   int tile_bits = 1;
   while ((int64_t(1) << tile_bits) < num_tiles) ++tile_bits;
-  cub::DeviceRadixSort::SortPairs(b.temp, b.temp_bytes, b.keys, b.keys_sorted, b.gauss, b.gauss_sorted,
-                                  static_cast<int>(instances), 0, 32 + tile_bits, stream);
+  size_t temp_bytes = b.temp_bytes;
+  RGD3D_CUDA_TRY(cub::DeviceRadixSort::SortPairs(b.temp, temp_bytes, b.keys, b.keys_sorted, b.gauss, b.gauss_sorted,
+                                                 static_cast<int>(instances), 0, 32 + tile_bits, stream));
   ranges_kernel<<<blocks_for(instances, kThreads), kThreads, 0, stream>>>(b.keys_sorted, instances, b.ranges);
   return cudaGetLastError();
 }
@@ -354,9 +410,11 @@ cudaError_t render_forward(const void* geometry, const void* binning, int64_t n,
                            const float* features, int64_t channels, int64_t batch_size, int height, int width,
                            float alpha_min, float alpha_max, float t_min, float* out, float* final_t,
                            int32_t* n_contrib, cudaStream_t stream) {
-  const Geometry g = carve_geometry(const_cast<void*>(geometry), n);
+  Geometry g;
+  RGD3D_CUDA_TRY(carve_geometry(const_cast<void*>(geometry), n, &g));
   const int tiles_x = tiles_x_of(width), tiles_y = tiles_y_of(height);
-  const Binning b = carve_binning(const_cast<void*>(binning), instances, batch_size * tiles_x * tiles_y);
+  Binning b;
+  RGD3D_CUDA_TRY(carve_binning(const_cast<void*>(binning), instances, batch_size * tiles_x * tiles_y, &b));
   const dim3 grid(tiles_x, tiles_y, static_cast<unsigned>(batch_size)), block(kTileSize, kTileSize);
   forward_kernel<<<grid, block, 0, stream>>>(g, b, features, channels, tiles_x, tiles_y, height, width, alpha_min,
                                              alpha_max, t_min, out, final_t, n_contrib);
@@ -368,13 +426,16 @@ cudaError_t render_backward(const void* geometry, const void* binning, int64_t n
                             const int32_t* n_contrib, int64_t channels, int64_t batch_size, int height, int width,
                             float alpha_min, float alpha_max, float* grad_means2d, float* grad_conic,
                             float* grad_cov2d, float* grad_opacities, float* grad_features, cudaStream_t stream) {
-  const Geometry g = carve_geometry(const_cast<void*>(geometry), n);
+  Geometry g;
+  RGD3D_CUDA_TRY(carve_geometry(const_cast<void*>(geometry), n, &g));
   const int tiles_x = tiles_x_of(width), tiles_y = tiles_y_of(height);
-  const Binning b = carve_binning(const_cast<void*>(binning), instances, batch_size * tiles_x * tiles_y);
+  Binning b;
+  RGD3D_CUDA_TRY(carve_binning(const_cast<void*>(binning), instances, batch_size * tiles_x * tiles_y, &b));
   const dim3 grid(tiles_x, tiles_y, static_cast<unsigned>(batch_size)), block(kTileSize, kTileSize);
   backward_kernel<<<grid, block, 0, stream>>>(g, b, features, grad_out, final_t, n_contrib, channels, tiles_x, tiles_y,
                                               height, width, alpha_min, alpha_max, grad_means2d, grad_conic,
                                               grad_opacities, grad_features);
+  RGD3D_CUDA_TRY(cudaGetLastError());
   constexpr int kThreads = 256;
   if (n > 0) {
     conic_to_cov_kernel<<<blocks_for(n, kThreads), kThreads, 0, stream>>>(cov2d, grad_conic, g.touched, n,
@@ -382,6 +443,8 @@ cudaError_t render_backward(const void* geometry, const void* binning, int64_t n
   }
   return cudaGetLastError();
 }
+
+#undef RGD3D_CUDA_TRY
 
 }  // namespace splat_cuda
 }  // namespace rgd3d_plugin

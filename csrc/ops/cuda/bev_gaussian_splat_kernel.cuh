@@ -1,7 +1,8 @@
 // CUDA launchers of the BEV Gaussian splat rasteriser (float32), tile-binned like 3DGS. CUDA headers only: the
-// torch binding (bev_gaussian_splat_cuda.cpp) allocates the buffers and checks the returned errors.
-// Stages: prepare_geometry (per Gaussian) -> the caller reads the instance count (one host sync) ->
-// bin_instances (sort by (batch, tile, depth rank)) -> render_forward / render_backward.
+// torch binding (bev_gaussian_splat_cuda.cpp) allocates the buffers and checks the returned errors (every
+// function returns the first failing CUDA call's error, launches included).
+// Stages: prepare_geometry (per Gaussian) -> the caller reads the summary (one host sync) ->
+// bin_instances (sort by (batch, tile, rank in compositing order)) -> render_forward / render_backward.
 #pragma once
 
 #include <cuda_runtime.h>
@@ -13,18 +14,20 @@ namespace rgd3d_plugin {
 namespace splat_cuda {
 
 // Bytes of the per-Gaussian workspace for n Gaussians.
-size_t geometry_bytes(int64_t n);
+cudaError_t geometry_bytes(int64_t n, size_t* bytes);
 // Bytes of the per-instance workspace.
-size_t binning_bytes(int64_t instances, int64_t num_tiles);
+cudaError_t binning_bytes(int64_t instances, int64_t num_tiles, size_t* bytes);
 
-// Conic, support square, tiles touched and depth rank of each Gaussian (into `geometry`), and the number of
-// (tile, Gaussian) instances into the device scalar *instances. Gaussians with batch_idx outside
-// [0, batch_size) or a non-positive-definite covariance are culled.
-cudaError_t prepare_geometry(const float* means2d, const float* cov2d, const float* opacities, const float* depth,
+// Conic, support square, tiles touched and rank in compositing order (ref §12: z descending, then x ascending,
+// then y ascending of means3d [N, 3]; equal positions in input order) of each Gaussian, into `geometry`. Writes
+// the device int64 summary[2]: the number of (tile, Gaussian) instances, and the smallest i whose batch_idx is
+// outside [0, batch_size) or -1; the caller raises for the latter (such a Gaussian touches no tile). Gaussians
+// with a non-positive-definite covariance are culled.
+cudaError_t prepare_geometry(const float* means2d, const float* cov2d, const float* opacities, const float* means3d,
                              const int64_t* batch_idx, int64_t n, int64_t batch_size, int height, int width,
-                             void* geometry, int64_t* instances, cudaStream_t stream);
+                             void* geometry, int64_t* summary, cudaStream_t stream);
 
-// Keys (batch * tiles + tile) << 32 | depth rank for every instance, radix-sorted, and each tile's range.
+// Keys (batch * tiles + tile) << 32 | rank for every instance, radix-sorted, and each tile's range.
 cudaError_t bin_instances(const int64_t* batch_idx, int64_t n, int64_t batch_size, int height, int width,
                           const void* geometry, int64_t instances, void* binning, cudaStream_t stream);
 
