@@ -5,7 +5,7 @@ mmdet3d's padded voxels [M, P, C] with num_points [M] and coors [M, 4] (batch, z
 `Frames`: packed points, their batch index, each point's position within its frame, the frame sizes and
 the longest frame, so that per-frame work (attention) runs batched over padded frames.
 """
-from typing import List, NamedTuple, Optional, Sequence, Union
+from typing import List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import torch
 
@@ -112,6 +112,30 @@ def from_voxels(features: torch.Tensor, num_points: torch.Tensor, coors: torch.T
     points = features[valid]
     batch_idx = coors[:, 0:1].long().expand(-1, features.shape[1])[valid]
     return from_packed(points, batch_idx, batch_size, in_channels)
+
+
+def in_canonical_order(frames: Frames) -> Tuple[Frames, torch.Tensor]:
+    """The same frames with the points sorted by frame, then by their columns (x, y, z, then the features), and
+    the permutation back to the input order.
+
+    A total order on the points' own values, so that what is computed from the sorted points does not depend on
+    the order the points came in (mmdet3d's voxel call reorders them), bit for bit. TJ4D frames come out of
+    RemoveDuplicatePoints already sorted by (x, y, z).
+
+    Returns:
+        (frames sorted, restore [N] int64 with sorted_tensor[restore] in the input order)
+    """
+    points, n = frames.points, frames.points.shape[0]
+    order = torch.arange(n, device=points.device)
+    for column in reversed(range(points.shape[1])):  # stable sorts from the last key to the first
+        order = order[torch.argsort(points[order, column], stable=True)]
+    order = order[torch.argsort(frames.batch_idx[order], stable=True)]
+    restore = torch.empty_like(order)
+    restore[order] = torch.arange(n, device=order.device)
+    batch_idx = frames.batch_idx[order]
+    starts = frames.counts.cumsum(0) - frames.counts
+    pos = torch.arange(n, device=order.device) - starts[batch_idx]
+    return frames._replace(points=points[order], batch_idx=batch_idx, pos=pos, in_order=True), restore
 
 
 def batch_size_from_args(args: tuple, kwargs: dict) -> Optional[int]:

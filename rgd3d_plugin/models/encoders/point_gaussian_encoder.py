@@ -81,15 +81,18 @@ class PointGaussianEncoder(nn.Module):
             Gaussians with N = all points of the batch (means [N, 3], scales [N, 3], rotations [N, 4],
             opacities [N], features [N, D], batch_idx [N], batch_size B).
         """
-        frames = self._frames(points, args, batch_idx, batch_size, kwargs)
+        # In a fixed order within each frame, so that every Gaussian is the same, bit for bit, whatever order the
+        # points come in (the voxel call reorders them); the Gaussians are returned in the input order.
+        frames, restore = _frames.in_canonical_order(self._frames(points, args, batch_idx, batch_size, kwargs))
         xyz, feats = frames.points[:, :3], frames.points
         aggregated = []
         if self.lfa is not None:
             aggregated.append(self.lfa(xyz, feats, frames.batch_idx))
         if self.gfa is not None:
             aggregated.append(self.gfa(feats, frames))
-        means, scales, rotations, opacities, features = self.attributes(xyz, feats, aggregated)
-        return Gaussians(means, scales, rotations, opacities, features, frames.batch_idx, frames.batch_size)
+        attributes = self.attributes(xyz, feats, aggregated)
+        means, scales, rotations, opacities, features = (t[restore] for t in attributes)
+        return Gaussians(means, scales, rotations, opacities, features, frames.batch_idx[restore], frames.batch_size)
 
     def _frames(self, points, args, batch_idx, batch_size, kwargs) -> _frames.Frames:
         if isinstance(points, (list, tuple)):
