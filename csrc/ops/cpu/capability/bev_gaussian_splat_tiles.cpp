@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <type_traits>
 #include <vector>
@@ -118,8 +119,8 @@ inline void store_row(T* dst, const T* src, int64_t count) {
 }
 
 // One tile row of the output, all channels: out[c][lx] = sum over the row's weight rows e (compositing order)
-// of features[g_e][c] * w_e[lx]. float: blocks of 4 channels x 16 pixels stay in eight 8-wide registers (GCC
-// vector types: AVX2 + FMA in that build, SSE pairs in the generic one), so each output cache line is written
+// of features[g_e][c] * w_e[lx]. float: blocks of 4 channels x 16 pixels stay in eight 8-wide registers (GCC / clang
+// vector types: AVX2 + FMA in that build, SSE pairs in the baseline one), so each output cache line is written
 // once, straight from the accumulators.
 template <typename T>
 inline void composite_row(const std::vector<int32_t>& entries, const int32_t* entry_gauss, const T* weights,
@@ -128,13 +129,15 @@ inline void composite_row(const std::vector<int32_t>& entries, const int32_t* en
 #if defined(__GNUC__)
   if constexpr (std::is_same_v<T, float>) {
     using F8 = float __attribute__((vector_size(32)));
-    using F8Unaligned = float __attribute__((vector_size(32), aligned(4)));  // any 4-byte-aligned address
     constexpr int64_t kBlock = 4;
     for (; c0 + kBlock <= channels; c0 += kBlock) {
       F8 acc[2 * kBlock] = {};
       for (const int32_t e : entries) {
-        const F8Unaligned* w = reinterpret_cast<const F8Unaligned*>(weights + int64_t(e) * kTileSize);
-        const F8 lo = w[0], hi = w[1];
+        // memcpy: unaligned vector moves (the rows are only float-aligned; clang does not honour a typedef
+        // that lowers a vector type's alignment, and emitted aligned moves that fault).
+        F8 lo, hi;
+        std::memcpy(&lo, weights + int64_t(e) * kTileSize, sizeof(F8));
+        std::memcpy(&hi, weights + int64_t(e) * kTileSize + 8, sizeof(F8));
         const float* f = features + int64_t(entry_gauss[e]) * channels + c0;
 #pragma GCC unroll 4
         for (int64_t cc = 0; cc < kBlock; ++cc) {
@@ -144,8 +147,8 @@ inline void composite_row(const std::vector<int32_t>& entries, const int32_t* en
       }
       for (int64_t cc = 0; cc < kBlock; ++cc) {
         float row[kTileSize];
-        *reinterpret_cast<F8Unaligned*>(row) = acc[2 * cc];
-        *reinterpret_cast<F8Unaligned*>(row + 8) = acc[2 * cc + 1];
+        std::memcpy(row, &acc[2 * cc], sizeof(F8));
+        std::memcpy(row + 8, &acc[2 * cc + 1], sizeof(F8));
         store_row(dst + (c0 + cc) * channel_stride, row, count);
       }
     }
