@@ -3,8 +3,7 @@ import platform
 
 import pytest
 import torch
-from cpu_capabilities import cpu_flags, runnable_capabilities
-from test_splat_properties import _run_cpu
+from cpu_capabilities import cpu_flags, runnable_capabilities, splat_workload
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info
 
@@ -44,7 +43,7 @@ def test_default_and_avx2_paths_agree(monkeypatch):
     for capability in ("default", "avx2"):
         monkeypatch.setenv("RGD3D_CPU_CAPABILITY", capability)
         assert build_info()["cpu_capability"] == capability
-        out, grads = _run_cpu(2)
+        out, grads = splat_workload(2)
         results[capability] = [out.detach(), *grads]
     for got, want in zip(results["avx2"], results["default"]):
         assert not torch.equal(got, torch.zeros_like(got))

@@ -1,8 +1,9 @@
 """Property tests of bev_gaussian_splat (hypothesis) and determinism of the CPU backend."""
-import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from cpu_capabilities import splat_workload
 
 from rgd3d_plugin.ops import bev_gaussian_splat
 
@@ -109,28 +110,10 @@ def test_cpu_and_torch_backends_agree(g):
     torch.testing.assert_close(out, ref, rtol=1e-9, atol=1e-9 * max(1.0, float(ref.abs().max())))
 
 
-def _run_cpu(threads):
-    gen = torch.Generator().manual_seed(5)
-    n, channels = 600, 16
-    means = torch.rand(n, 3, generator=gen) * torch.tensor([30.0, 30.0, 3.0]) - torch.tensor([0, 15.0, 1.5])
-    leaves = [means, 0.1 + torch.rand(n, 3, generator=gen), torch.randn(n, 4, generator=gen),
-              0.1 + 0.9 * torch.rand(n, generator=gen), torch.randn(n, channels, generator=gen)]
-    leaves = [t.requires_grad_() for t in leaves]
-    batch_idx = torch.randint(0, 3, (n,), generator=gen)
-    previous = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
-        out = bev_gaussian_splat(*leaves, batch_idx, 3, (0.0, -16.0, 32.0, 16.0), (100, 100), backend="cpu")
-        grads = torch.autograd.grad((out * torch.randn(out.shape, generator=gen)).sum(), leaves)
-    finally:
-        torch.set_num_threads(previous)
-    return out, grads
-
-
 def test_cpu_backend_is_deterministic_across_runs_and_thread_counts():
-    out_a, grads_a = _run_cpu(2)
-    out_b, grads_b = _run_cpu(2)
-    out_c, grads_c = _run_cpu(1)
+    out_a, grads_a = splat_workload(2)
+    out_b, grads_b = splat_workload(2)
+    out_c, grads_c = splat_workload(1)
     assert torch.equal(out_a, out_b) and torch.equal(out_a, out_c)
     for a, b, c in zip(grads_a, grads_b, grads_c):
         assert torch.equal(a, b) and torch.equal(a, c)
