@@ -51,14 +51,16 @@ def test_output_and_gradients_finite_for_valid_gaussians(g):
 
 
 @st.composite
-def tied_gaussians(draw, max_n=24, channels=3):
-    """Gaussians at distinct positions (x, y, z) with many exact ties: z from 3 values (-0 equals +0), as TJ4D
-    frames have 16 to 18 points per z value, and x from 4, so that x and then y must break the ties."""
-    z_values = st.sampled_from([0.0, -0.0, 0.5, -1.25])
+def tied_gaussians(draw, max_n=72, channels=3):
+    """Gaussians at distinct positions (x, y, z) with many exact ties: z from 2 values (-0 equals +0), and half the
+    examples with at least 40 Gaussians in 2 frames, so about 10 to 18 per z value and frame, as TJ4D frames have
+    16 to 18 points per z value; x from 4 values, so that x and then y must break the ties."""
+    z_values = st.sampled_from([0.0, -0.0, 0.5])
     x_values = st.sampled_from([-1.0, 0.0, 0.5, 1.75])
     y_values = st.floats(-2.5, 3.0, allow_nan=False, allow_infinity=False) | st.sampled_from([0.0, 1.0])
     # unique: no two share a position (0.0 == -0.0, so those count as one position too)
-    positions = draw(st.lists(st.tuples(x_values, y_values, z_values), min_size=1, max_size=max_n, unique=True))
+    min_n = draw(st.sampled_from([1, 40]))  # hypothesis draws short lists unless told otherwise
+    positions = draw(st.lists(st.tuples(x_values, y_values, z_values), min_size=min_n, max_size=max_n, unique=True))
     n = len(positions)
     gen = torch.Generator().manual_seed(draw(st.integers(0, 2 ** 31 - 1)))
     means = torch.tensor(positions, dtype=torch.float64)

@@ -18,9 +18,9 @@ constexpr int kBlock = kTileSize * kTileSize;  // one thread per pixel of a tile
 constexpr int kChunk = 16;                     // feature channels held in registers per pass
 
 // Returns the error of a CUDA runtime or CUB call, or of the launch just made (cudaGetLastError), to the caller.
-#define RGD3D_CUDA_TRY(expr)                       \
-  do {                                             \
-    const cudaError_t rgd3d_err_ = (expr);         \
+#define RGD3D_CUDA_TRY(expr)                          \
+  do {                                                \
+    const cudaError_t rgd3d_err_ = (expr);            \
     if (rgd3d_err_ != cudaSuccess) return rgd3d_err_; \
   } while (0)
 
