@@ -69,7 +69,7 @@ def _cmdclass():
                     include_dirs=ext.include_dirs, debug=self.debug, extra_postargs=args, depends=ext.depends)
             # Linked after the extension's own objects, baseline before AVX2: where the variants share an inline
             # library function (a std:: template), the linker keeps the first copy, the baseline one.
-            ext.extra_objects = list(ext.extra_objects or []) + objects
+            ext.extra_objects = [o for o in ext.extra_objects or [] if o not in objects] + objects  # idempotent
             super().build_extension(ext)
 
     return {"build_ext": BuildWithCpuCapabilities}
