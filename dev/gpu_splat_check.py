@@ -89,7 +89,8 @@ def main():
     parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     args = parser.parse_args()
     info = build_info()
-    print(f"torch {torch.__version__}, {torch.cuda.get_device_name()}, build {info}", flush=True)
+    device = torch.cuda.get_device_name() if torch.cuda.is_available() else "no CUDA device"
+    print(f"torch {torch.__version__}, {device}, build {info}", flush=True)
     if not (torch.cuda.is_available() and info["cuda"]):
         print("no CUDA device or no CUDA build of rgd3d_plugin._C")
         sys.exit(1)
