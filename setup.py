@@ -1,8 +1,10 @@
 """Builds `rgd3d_plugin._C`: every op under csrc/ops, CPU always, CUDA when available or FORCE_CUDA=1."""
 import glob
 import os
+import shutil
 
 from setuptools import setup
+from setuptools.command.build_py import build_py
 
 
 def _extensions():
@@ -42,4 +44,23 @@ def _cmdclass():
     return {"build_ext": BuildExtension.with_options(no_python_abi_suffix=True, use_ninja=True)}
 
 
-setup(ext_modules=_extensions(), cmdclass=_cmdclass())
+# ---- Packaged configs: configs/ ships as rgd3d_plugin/.mim/configs, where mmengine resolves a config base
+# written `rgd3d_plugin::rgd3d/rgd3d_vod.py` (the layout mmdet3d uses for `mmdet3d::`). mmengine also reads
+# `.mim/model-index.yml` first; an empty index sends every lookup to `.mim/configs/<path>`.
+class BuildPyWithConfigs(build_py):
+    """build_py that also copies the repository's configs/ into the built package (not in editable mode:
+    an editable install uses the repository's configs by path)."""
+
+    def run(self) -> None:
+        super().run()
+        if getattr(self, "editable_mode", False):
+            return
+        mim = os.path.join(self.build_lib, "rgd3d_plugin", ".mim")
+        shutil.rmtree(mim, ignore_errors=True)
+        configs = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
+        shutil.copytree(configs, os.path.join(mim, "configs"), ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        with open(os.path.join(mim, "model-index.yml"), "w", encoding="utf-8") as f:
+            f.write("Import: []\n")
+
+
+setup(ext_modules=_extensions(), cmdclass={**_cmdclass(), "build_py": BuildPyWithConfigs})
