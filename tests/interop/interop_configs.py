@@ -10,6 +10,7 @@ Adaptation (nothing else of the shipped configs changes):
   alpha, beta) and the TJ4D z range [-4, 2] (voxel height 6 m); the x / y range, BEV and anchors are KITTI's.
 """
 import copy
+import hashlib
 import pathlib
 
 from mmengine.config import Config, ConfigDict
@@ -30,7 +31,7 @@ POINTPILLARS_BEV = [496, 432]
 
 def load_config(base: str, tmp_dir: pathlib.Path, body: str = "") -> Config:
     """Config.fromfile of a file `_base_ = [base]` + body written in tmp_dir (how a user's config starts)."""
-    path = pathlib.Path(tmp_dir) / f"config_{abs(hash((base, body)))}.py"
+    path = pathlib.Path(tmp_dir) / f"config_{hashlib.sha1((base + body).encode()).hexdigest()[:12]}.py"
     path.write_text(f"_base_ = [{base!r}]\n{body}")
     return Config.fromfile(str(path))
 

@@ -14,7 +14,6 @@ VOD_RANGE = [0.0, -25.6, -3.0, 51.2, 25.6, 2.0]  # the plugin's VoD configs
 TJ4D_RANGE = [0.0, -39.68, -4.0, 69.12, 39.68, 2.0]  # the plugin's TJ4D configs
 VOD_POINT_DIMS, TJ4D_POINT_DIMS = 7, 8
 TJ4D_IMAGE_SHAPE = (960, 1280)  # TJ4DRadSet ships no images; (H, W) consistent with its P2
-VOD_IMAGE_SHAPE = (1216, 1936)
 
 
 def vod_frame_paths(vod_example: pathlib.Path) -> List[pathlib.Path]:
