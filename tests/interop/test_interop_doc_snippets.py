@@ -23,7 +23,7 @@ def snippet_id(snippet):
 
 def test_every_python_block_of_the_page_is_a_marked_snippet():
     assert len(SNIPPETS) == python_blocks(DOC)
-    assert len(MMDET3D) >= 3 and len(REPO_CONFIGS) >= 2 and any(s.target == "installed" for s in SNIPPETS)
+    assert len(MMDET3D) >= 4 and len(REPO_CONFIGS) >= 2 and any(s.target == "installed" for s in SNIPPETS)
     assert all(s.target in ("mmdet3d", "installed") or s.target.startswith("configs/") for s in SNIPPETS)
 
 
@@ -41,14 +41,29 @@ def plugin_modules(model) -> set:
     return {type(m).__name__ for m in model.modules() if type(m).__module__.startswith("rgd3d_plugin.")}
 
 
+def plugin_types(cfg) -> set:
+    """The class names of every `type='rgd3d_plugin.X'` in a config, at any depth."""
+    if isinstance(cfg, dict):
+        own = {cfg["type"].split(".", 1)[1]} if str(cfg.get("type", "")).startswith("rgd3d_plugin.") else set()
+        return own.union(*(plugin_types(v) for v in cfg.values()))
+    if isinstance(cfg, (list, tuple)):
+        return set().union(*(plugin_types(v) for v in cfg))
+    return set()
+
+
 @pytest.mark.parametrize("snippet", MMDET3D, ids=snippet_id)
-def test_mmdet3d_snippet_builds_and_encodes(mmdet3d, snippet, tmp_path):
+def test_mmdet3d_snippet_builds(mmdet3d, snippet, tmp_path):
+    """Built as mmdet3d's tools build it; every plugin type it names is the plugin's module. With PGE in
+    it, the voxel call and the splat give the configured BEV map."""
     path = tmp_path / "my_config.py"
     path.write_text(snippet.text)
     cfg = Config.fromfile(str(path))  # imports custom_imports, as mmdet3d's tools do
     torch.manual_seed(0)
     model = build_in_mmdet3d_scope(cfg.model).eval()
-    assert {"PointGaussianEncoder", "GaussianSplatScatter"} <= plugin_modules(model)
+    expected = plugin_types(cfg.model.to_dict())
+    assert expected and expected <= plugin_modules(model), (expected, plugin_modules(model))
+    if "PointGaussianEncoder" not in expected:
+        return
     names = ("pts_voxel_encoder", "pts_middle_encoder") if hasattr(model, "pts_voxel_encoder") \
         else ("voxel_encoder", "middle_encoder")
     encoder_cfg = cfg.model[names[0]]

@@ -61,10 +61,15 @@ def test_mmdet3d_state_dict_loads_strictly_and_predicts_the_same(centerpoint, vo
 def test_converted_mmdet3d_checkpoint_loads_strictly(centerpoint, vod_example, tmp_path):
     from mmengine.runner import load_checkpoint
 
+    from mmengine.config import Config
+
     model_cfg, theirs, checkpoint = centerpoint
+    plugin_config = tmp_path / "centerpoint_pillar_vod_plugin.py"  # the same model, in the plugin's detector
+    Config(dict(model=dict(model_cfg, type="rgd3d_plugin.RadarGaussianDet3D"))).dump(str(plugin_config))
     converted = tmp_path / "converted.pth"
     proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "convert_checkpoint.py"), "--from", "mmdet3d",
-                           str(checkpoint), str(converted)], capture_output=True, text=True, cwd=tmp_path)
+                           str(plugin_config), str(checkpoint), str(converted)], capture_output=True, text=True,
+                          cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     ours = ours_from(model_cfg)
     load_checkpoint(ours, str(converted), map_location="cpu", strict=True)
