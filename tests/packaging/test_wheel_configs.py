@@ -108,8 +108,9 @@ def test_config_outside_the_repository_builds_and_trains_from_the_installed_pack
                              cwd=tmp_path).stdout.strip())
     # Borrow torch, mmengine, numpy, ... from this interpreter; the plugin itself comes only from the wheel.
     (site / "borrowed_site_packages.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    _run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-index", "--prefix", venv, wheel],
-         cwd=tmp_path, env=_clean_env())
+    # --ignore-installed: with --prefix, pip would otherwise uninstall this interpreter's own rgd3d_plugin.
+    _run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-index", "--ignore-installed",
+          "--prefix", venv, wheel], cwd=tmp_path, env=_clean_env())
     project = tmp_path / "my_project"
     (project / "configs").mkdir(parents=True)
     (project / "configs" / "my_experiment.py").write_text(snippet[0].text)
