@@ -1,4 +1,5 @@
-"""Every config snippet of docs/drop_in.md, built literally (see doc_configs.py for the markers)."""
+"""Every marked config snippet of the docs (docs/*.md), built literally (see doc_configs.py for the markers);
+every python block of docs/drop_in.md is one."""
 import copy
 import pathlib
 import shutil
@@ -12,19 +13,28 @@ from interop_configs import CENTERPOINT, build_in_mmdet3d_scope, centerpoint_on_
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 DOC = REPO_ROOT / "docs" / "drop_in.md"
-SNIPPETS = config_snippets(DOC)
-MMDET3D = [s for s in SNIPPETS if s.target == "mmdet3d"]
-REPO_CONFIGS = [s for s in SNIPPETS if s.target.startswith("configs/")]
+PAGES = sorted((REPO_ROOT / "docs").glob("*.md"))
+SNIPPETS = [(page.name, s) for page in PAGES for s in config_snippets(page)]
+MMDET3D = [s for _, s in SNIPPETS if s.target == "mmdet3d"]
+REPO_CONFIGS = [s for _, s in SNIPPETS if s.target.startswith("configs/")]
+IDS = {id(s): f"{page}:{s.line}" for page, s in SNIPPETS}
 
 
 def snippet_id(snippet):
-    return f"drop_in.md:{snippet.line}"
+    return IDS[id(snippet)]
 
 
-def test_every_python_block_of_the_page_is_a_marked_snippet():
-    assert len(SNIPPETS) == python_blocks(DOC)
-    assert len(MMDET3D) >= 4 and len(REPO_CONFIGS) >= 2 and any(s.target == "installed" for s in SNIPPETS)
-    assert all(s.target in ("mmdet3d", "installed") or s.target.startswith("configs/") for s in SNIPPETS)
+def test_every_python_block_of_drop_in_is_a_marked_snippet():
+    snippets = config_snippets(DOC)
+    assert len(snippets) == python_blocks(DOC)
+    targets = [s.target for s in snippets]
+    assert targets.count("mmdet3d") >= 4 and "installed" in targets
+    assert sum(t.startswith("configs/") for t in targets) >= 2
+
+
+def test_every_marker_names_a_known_target():
+    assert all(s.target in ("mmdet3d", "installed") or (s.target.startswith("configs/") and s.target.endswith(".py"))
+               for _, s in SNIPPETS), [s.target for _, s in SNIPPETS]
 
 
 def test_a_marker_without_its_block_is_an_error(tmp_path):
@@ -62,6 +72,10 @@ def test_mmdet3d_snippet_builds(mmdet3d, snippet, tmp_path):
     model = build_in_mmdet3d_scope(cfg.model).eval()
     expected = plugin_types(cfg.model.to_dict())
     assert expected and expected <= plugin_modules(model), (expected, plugin_modules(model))
+    if type(model).__module__.startswith("rgd3d_plugin."):  # the plugin's detector builds its parts itself
+        foreign = {name: type(m).__module__ for name, m in model.named_children()
+                   if not type(m).__module__.startswith("rgd3d_plugin.")}
+        assert not foreign, foreign
     if "PointGaussianEncoder" not in expected:
         return
     names = ("pts_voxel_encoder", "pts_middle_encoder") if hasattr(model, "pts_voxel_encoder") \
