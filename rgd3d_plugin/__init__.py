@@ -5,7 +5,10 @@ package imports neither torch, mmengine, the models nor the compiled op library.
 once mmengine's checkpoint module is imported (now, or later), mmengine loads local checkpoints with
 `weights_only=True` and the allow-list of `rgd3d_plugin.utils.checkpoint_loading`, so that
 `custom_imports=dict(imports=['rgd3d_plugin'])` alone lets any mmengine or mmdet3d Runner resume and
-`load_from` on torch >= 2.6. Without mmengine nothing is installed, and the package still imports.
+`load_from` on torch >= 2.6. It also names the package in mmengine's table of packages that provide
+configs (`mmengine.config.utils.MODULE2PACKAGE`, which mmengine checks before it resolves a base written
+`rgd3d_plugin::rgd3d/rgd3d_vod.py`; a non-editable install ships the configs there). Without mmengine
+nothing is installed, and the package still imports.
 """
 import warnings
 
@@ -25,4 +28,9 @@ def _install_safe_checkpoint_loader(_checkpoint_module) -> None:
                       RuntimeWarning, stacklevel=2)
 
 
+def _provide_configs(config_utils) -> None:
+    config_utils.MODULE2PACKAGE.setdefault("rgd3d_plugin", "rgd3d_plugin")
+
+
 call_after_import("mmengine.runner.checkpoint", _install_safe_checkpoint_loader)
+call_after_import("mmengine.config.utils", _provide_configs)
