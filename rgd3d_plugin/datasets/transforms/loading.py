@@ -51,17 +51,21 @@ class LoadPointsFromFile:
         if expected is not None and int(expected) != self.load_dim:
             raise ValueError(f"{path}: the info file says {expected} columns per point, "
                              f"but load_dim is {self.load_dim}")
-        points = read_points(path, self.load_dim)
+        results["points"] = self.prepare_points(read_points(path, self.load_dim), path)
+        results["num_pts_feats"] = len(self.use_dim)
+        return results
+
+    def prepare_points(self, points: np.ndarray, source: str) -> np.ndarray:
+        """Raw [N, load_dim] columns -> [N', len(use_dim)] float32: non-finite rows dropped (and counted in
+        a log line naming `source`), normalised, `use_dim` kept."""
         finite = np.isfinite(points).all(axis=1)
         if not finite.all():
-            print_log(f"{path}: dropped {int((~finite).sum())} of {len(points)} points with NaN or Inf values",
+            print_log(f"{source}: dropped {int((~finite).sum())} of {len(points)} points with NaN or Inf values",
                       logger="current", level=logging.WARNING)
             points = points[finite]
         if self.norm_mean is not None:
             points = (points - self.norm_mean) / self.norm_std
-        results["points"] = np.ascontiguousarray(points[:, self.use_dim], dtype=np.float32)
-        results["num_pts_feats"] = len(self.use_dim)
-        return results
+        return np.ascontiguousarray(points[:, self.use_dim], dtype=np.float32)
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(load_dim={self.load_dim}, use_dim={self.use_dim}, "
