@@ -1,6 +1,6 @@
 """CenterPoint detection head for radar boxes (x, y, z, dx, dy, dz, yaw), with the Box Gaussian Loss."""
 import logging
-from typing import Dict, List, Optional, Sequence, Union
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import torch
 from mmengine.logging import print_log
@@ -227,6 +227,17 @@ class CenterHead(BaseModule):
             Per frame InstanceData with bboxes_3d [K, 7] (z at the box bottom, yaw in [-pi, pi)),
             scores_3d [K], labels_3d [K] int64 global class ids.
         """
+        boxes, scores, labels, keep = self.decode_by_feat(preds)
+        return [InstanceData(bboxes_3d=b[k], scores_3d=s[k], labels_3d=lab[k])
+                for b, s, lab, k in zip(boxes, scores, labels, keep)]
+
+    def decode_by_feat(self, preds: List[Dict[str, torch.Tensor]]) -> Tuple[torch.Tensor, ...]:
+        """`predict_by_feat` before the per-frame selection, as plain tensors (what torch.export can trace).
+
+        Returns:
+            boxes [B, M, 7] (z at the box bottom, yaw in [-pi, pi)), scores [B, M], labels [B, M] int64 global
+            class ids and keep [B, M] bool (the candidates of every task that pass the filters and the NMS).
+        """
         if self.test_cfg is None:
             raise ValueError("CenterHead needs test_cfg (min_radius, post_max_size) to predict")
         boxes, scores, labels, keeps = [], [], [], []
@@ -243,8 +254,4 @@ class CenterHead(BaseModule):
         # Gravity centre -> bottom, yaw -> [-pi, pi).
         boxes = torch.cat([boxes[..., :2], boxes[..., 2:3] - boxes[..., 5:6] / 2, boxes[..., 3:6],
                            wrap_angle(boxes[..., 6:7])], dim=-1)
-        results = []
-        for b in range(boxes.shape[0]):
-            k = keep[b]
-            results.append(InstanceData(bboxes_3d=boxes[b][k], scores_3d=scores[b][k], labels_3d=labels[b][k]))
-        return results
+        return boxes, scores, labels, keep
