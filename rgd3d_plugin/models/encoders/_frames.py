@@ -64,7 +64,7 @@ def from_list(points: Sequence[torch.Tensor], in_channels: int) -> Frames:
         if frame.device != points[0].device or frame.dtype != points[0].dtype:
             raise ValueError(f"points[{i}] is {frame.dtype} on {frame.device}, but points[0] is "
                              f"{points[0].dtype} on {points[0].device}")
-    lengths = [int(frame.shape[0]) for frame in points]
+    lengths = [frame.shape[0] for frame in points]  # ints, or SymInts under torch.export (no specialisation)
     device = points[0].device
     counts = torch.tensor(lengths, dtype=torch.long, device=device)
     total = sum(lengths)

@@ -40,7 +40,8 @@ def hard_voxelize(points: torch.Tensor, voxel_size: torch.Tensor, range_min: tor
     voxel_of_point = rank[inverse]
     # Slot of each point within its voxel, in input order: a stable sort by voxel keeps input order.
     order = torch.argsort(voxel_of_point, stable=True)
-    counts = torch.bincount(voxel_of_point, minlength=first.numel())
+    # A count per voxel (bincount's length would be data-dependent, which torch.export cannot relate).
+    counts = torch.zeros_like(first).index_add_(0, voxel_of_point, torch.ones_like(voxel_of_point))
     starts = counts.cumsum(0) - counts
     slot = torch.empty_like(voxel_of_point)
     slot[order] = torch.arange(order.numel(), device=points.device) - starts[voxel_of_point[order]]
