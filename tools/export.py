@@ -1,0 +1,88 @@
+"""Export a trained detector as a deployable AOTInductor package (`.pt2`), then check it against eager.
+
+    python tools/export.py CONFIG CHECKPOINT --out model.pt2 [--precision fp32|bf16] [--device cpu|cuda]
+                           [--example FRAME] [--cfg-options k=v ...]
+
+The package maps one frame's raw points (float32 [N, D]: the config's point columns, radar frame, as in the
+dataset's .bin files; not normalised, not range-filtered) to boxes [K, 7], scores [K] and labels [K]; it
+runs the config's test pipeline itself (non-finite rows dropped, normalisation, duplicate merging where the
+config has it, the range filter) but no camera field-of-view crop. Load it with `rgd3d_plugin.deploy.load`
+(torch and the op library only) or from C++ (examples/cpp_inference). After compiling, the package runs on
+the example frame (FRAME: a point file; default: synthetic points) and its boxes are compared with eager
+`inference_detector`. docs/inference.md has the details.
+"""
+import argparse
+import os
+import time
+
+import torch
+from mmengine.config import DictAction
+
+from rgd3d_plugin.apis import init_detector
+from rgd3d_plugin.apis.inference import predict_frame
+from rgd3d_plugin.apis.pipeline import FramePipeline, test_pipeline_cfg
+from rgd3d_plugin.deploy import load
+from rgd3d_plugin.deploy.export import example_points, export_detector
+from rgd3d_plugin.deploy.precision import PRECISIONS
+from rgd3d_plugin.deploy.preprocess import PointPreprocess
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description="Export a 3D detector as an AOTInductor package")
+    parser.add_argument("config")
+    parser.add_argument("checkpoint")
+    parser.add_argument("--out", required=True, help="the package file, ending in .pt2")
+    parser.add_argument("--precision", choices=PRECISIONS, default="fp32",
+                        help="bf16: the convolutions in bf16 (fp32 where the device lacks it)")
+    parser.add_argument("--device", default="cpu", help="the device the package runs on (cpu, cuda)")
+    parser.add_argument("--example", help="a point file to trace with and to check the package on")
+    parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={}, help="override config entries")
+    args = parser.parse_args(argv)
+    for path, what in ((args.config, "config"), (args.checkpoint, "checkpoint")):
+        if not os.path.isfile(path):
+            parser.error(f"{what} {path} does not exist")
+    if not args.out.endswith(".pt2"):
+        parser.error(f"--out must end in .pt2, got {args.out}")
+    return args
+
+
+def compare(package_out, eager_sample) -> dict:
+    """Box count and the largest differences between the package's and eager's predictions."""
+    boxes, scores, labels = (t.cpu() for t in package_out)
+    inst = eager_sample.pred_instances_3d
+    ref_boxes, ref_scores, ref_labels = inst.bboxes_3d.cpu(), inst.scores_3d.cpu(), inst.labels_3d.cpu()
+    result = dict(package_boxes=len(boxes), eager_boxes=len(ref_boxes))
+    if len(boxes) == len(ref_boxes) and len(boxes):
+        result.update(max_centre_m=float((boxes[:, :3] - ref_boxes[:, :3]).abs().max()),
+                      max_size_m=float((boxes[:, 3:6] - ref_boxes[:, 3:6]).abs().max()),
+                      max_yaw_rad=float((boxes[:, 6] - ref_boxes[:, 6]).abs().max()),
+                      max_score=float((scores - ref_scores).abs().max()),
+                      labels_equal=bool(torch.equal(labels, ref_labels)))
+    return result
+
+
+def main(argv=None) -> dict:
+    args = parse_args(argv)
+    model = init_detector(args.config, args.checkpoint, args.device, args.cfg_options, args.precision)
+    pipeline = FramePipeline(model.cfg, note_no_calib=False)  # the package does not crop either
+    preprocess = PointPreprocess.from_pipeline(test_pipeline_cfg(model.cfg))
+    example = torch.from_numpy(pipeline.raw_points(args.example, args.example)) if args.example \
+        else example_points(preprocess)
+    start = time.perf_counter()
+    export_detector(model, preprocess, args.out, model.dataset_meta["classes"], model.inference_precision,
+                    example=example, feature_names=pipeline.names,
+                    extra_metadata=dict(config=os.path.abspath(args.config),
+                                        checkpoint=os.path.abspath(args.checkpoint)))
+    seconds = time.perf_counter() - start
+    runner = load(args.out, torch.device(args.device))
+    with torch.no_grad():
+        check = compare(runner(example.to(args.device)), predict_frame(model, pipeline(example)))
+    print(f"wrote {args.out} ({os.path.getsize(args.out) / 2**20:.1f} MiB, {model.inference_precision}) "
+          f"in {seconds:.0f} s: raw points [N, {runner.point_dim}] ({', '.join(pipeline.names)}) -> boxes, "
+          f"scores, labels; in-graph preprocessing: {preprocess.describe()}")
+    print(f"check on the example frame ({len(example)} points): {check}")
+    return dict(check, seconds=seconds, path=args.out)
+
+
+if __name__ == "__main__":
+    main()
