@@ -15,6 +15,7 @@ import argparse
 import os
 import time
 
+import numpy as np
 import torch
 from mmengine.config import DictAction
 
@@ -23,7 +24,7 @@ from rgd3d_plugin.apis.inference import predict_frame
 from rgd3d_plugin.apis.pipeline import FramePipeline, test_pipeline_cfg
 from rgd3d_plugin.deploy import load
 from rgd3d_plugin.deploy.export import example_points, export_detector
-from rgd3d_plugin.deploy.precision import PRECISIONS
+from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
 
 
@@ -46,11 +47,19 @@ def parse_args(argv=None) -> argparse.Namespace:
     return args
 
 
+def canonical_order(boxes: torch.Tensor, scores: torch.Tensor, labels: torch.Tensor):
+    """The predictions sorted by (label, score descending, x, y): candidates of equal score (frequent in bf16)
+    come out of top-k in an order that depends on the kernels, not on the model."""
+    order = np.lexsort((boxes[:, 1].numpy(), boxes[:, 0].numpy(), -scores.numpy(), labels.numpy()))
+    return boxes[order], scores[order], labels[order]
+
+
 def compare(package_out, eager_sample) -> dict:
     """Box count and the largest differences between the package's and eager's predictions."""
-    boxes, scores, labels = (t.cpu() for t in package_out)
     inst = eager_sample.pred_instances_3d
-    ref_boxes, ref_scores, ref_labels = inst.bboxes_3d.cpu(), inst.scores_3d.cpu(), inst.labels_3d.cpu()
+    boxes, scores, labels = canonical_order(*(t.detach().cpu() for t in package_out))
+    ref_boxes, ref_scores, ref_labels = canonical_order(inst.bboxes_3d.cpu(), inst.scores_3d.cpu(),
+                                                        inst.labels_3d.cpu())
     result = dict(package_boxes=len(boxes), eager_boxes=len(ref_boxes))
     if len(boxes) == len(ref_boxes) and len(boxes):
         result.update(max_centre_m=float((boxes[:, :3] - ref_boxes[:, :3]).abs().max()),
@@ -69,15 +78,14 @@ def main(argv=None) -> dict:
     example = torch.from_numpy(pipeline.raw_points(args.example, args.example)) if args.example \
         else example_points(preprocess)
     start = time.perf_counter()
-    export_detector(model, preprocess, args.out, model.dataset_meta["classes"], model.inference_precision,
-                    example=example, feature_names=pipeline.names,
-                    extra_metadata=dict(config=os.path.abspath(args.config),
-                                        checkpoint=os.path.abspath(args.checkpoint)))
+    export_detector(model, preprocess, args.out, model.dataset_meta["classes"], example=example,
+                    feature_names=pipeline.names, extra_metadata=dict(config=os.path.abspath(args.config),
+                                                                      checkpoint=os.path.abspath(args.checkpoint)))
     seconds = time.perf_counter() - start
     runner = load(args.out, torch.device(args.device))
     with torch.no_grad():
         check = compare(runner(example.to(args.device)), predict_frame(model, pipeline(example)))
-    print(f"wrote {args.out} ({os.path.getsize(args.out) / 2**20:.1f} MiB, {model.inference_precision}) "
+    print(f"wrote {args.out} ({os.path.getsize(args.out) / 2**20:.1f} MiB, {model_precision(model)}) "
           f"in {seconds:.0f} s: raw points [N, {runner.point_dim}] ({', '.join(pipeline.names)}) -> boxes, "
           f"scores, labels; in-graph preprocessing: {preprocess.describe()}")
     print(f"check on the example frame ({len(example)} points): {check}")

@@ -16,7 +16,7 @@ import os
 from mmengine.config import DictAction
 
 from rgd3d_plugin.apis import RadarDet3DInferencer
-from rgd3d_plugin.deploy.precision import PRECISIONS
+from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -57,7 +57,7 @@ def main(argv=None) -> dict:
     frames = results["predictions"]
     boxes = sum(len(frame["bboxes_3d"]) for frame in frames)
     print(f"\n{len(frames)} frame(s), {boxes} box(es) with score >= {args.score_thr} "
-          f"({inferencer.model.inference_precision}): {os.path.abspath(args.out_dir)}")
+          f"({model_precision(inferencer.model)}): {os.path.abspath(args.out_dir)}")
     return results
 
 

@@ -10,7 +10,7 @@ from mmengine.dataset import pseudo_collate
 from mmengine.logging import print_log
 from mmengine.registry import init_default_scope
 
-from rgd3d_plugin.deploy.precision import bf16_convolutions, check_precision, resolve_precision, to_channels_last
+from rgd3d_plugin.deploy.precision import check_precision, resolve_precision, to_bf16_convolutions
 from rgd3d_plugin.engine.inference import build_detector, load_config
 
 from .pipeline import Calib, FramePipeline
@@ -53,12 +53,12 @@ def init_detector(config: Union[str, os.PathLike, Config], checkpoint: Optional[
         checkpoint: weights (mmengine's `load_checkpoint`); None keeps the random initialisation (logged).
         device: 'cpu', 'cuda', 'cuda:1', ...
         cfg_options: overrides merged into the config.
-        precision: 'fp32', or 'bf16' for the convolutional parts (autocast, channels_last); falls back to
-            fp32, with a logged note, where the device lacks bf16.
+        precision: 'fp32', or 'bf16' for the convolutional parts (bf16 channels_last convolutions, see
+            `rgd3d_plugin.deploy.precision`); falls back to fp32, with a logged note, where the device lacks bf16.
 
     Returns:
-        The detector in eval mode on `device`, with `cfg`, `dataset_meta` (classes) and
-        `inference_precision` ('fp32' or 'bf16') set.
+        The detector in eval mode on `device`, with `cfg` and `dataset_meta` (classes) set
+        (`rgd3d_plugin.deploy.precision.model_precision(model)` tells its precision).
     """
     check_precision(precision)
     cfg = _prepare_config(config, cfg_options)
@@ -73,18 +73,16 @@ def init_detector(config: Union[str, os.PathLike, Config], checkpoint: Optional[
     if note:
         print_log(note, logger="current", level=logging.WARNING)
     if effective == "bf16":
-        to_channels_last(model)
+        to_bf16_convolutions(model)
     model.cfg = cfg
     model.dataset_meta = dict(classes=class_names(cfg, model))
-    model.inference_precision = effective
     return model
 
 
 @torch.no_grad()
 def predict_frame(model: torch.nn.Module, data: dict):
-    """`model.test_step` of one packed frame, at the model's inference precision."""
-    with bf16_convolutions(model, enabled=getattr(model, "inference_precision", "fp32") == "bf16"):
-        return model.test_step(pseudo_collate([data]))[0]
+    """`model.test_step` of one packed frame."""
+    return model.test_step(pseudo_collate([data]))[0]
 
 
 def inference_detector(model: torch.nn.Module, frames: Union[Frame, Sequence[Frame]], calib: Calib = None,

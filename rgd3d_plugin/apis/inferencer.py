@@ -18,7 +18,7 @@ from mmengine.infer import BaseInferencer
 from mmengine.logging import print_log
 from mmengine.utils import ProgressBar
 
-from rgd3d_plugin.deploy.precision import bf16_convolutions
+from rgd3d_plugin.deploy.precision import model_precision
 from rgd3d_plugin.registry import INFERENCERS
 from rgd3d_plugin.visualization import save_bev
 
@@ -164,9 +164,8 @@ class RadarDet3DInferencer(BaseInferencer):
 
     @torch.no_grad()
     def forward(self, inputs: dict, **kwargs) -> list:
-        """`test_step` of a collated batch at the model's inference precision."""
-        with bf16_convolutions(self.model, enabled=self.model.inference_precision == "bf16"):
-            return self.model.test_step(inputs)
+        """`test_step` of a collated batch."""
+        return self.model.test_step(inputs)
 
     def visualize(self, inputs: list, preds: list, show: bool = False, draw_bev: bool = False, out_dir: str = "",
                   score_thr: float = 0.0) -> List[Optional[str]]:
@@ -190,7 +189,7 @@ class RadarDet3DInferencer(BaseInferencer):
         for pred in preds:
             record = frame_record(pred, self.class_names, score_thr, config,
                                   os.path.abspath(self._weights) if self._weights else None,
-                                  self.model.inference_precision)
+                                  model_precision(self.model))
             if out_dir:
                 write_json(out_dir, record)
                 write_kitti(out_dir, pred, self.class_names, score_thr, self.limit_range)

@@ -14,7 +14,7 @@ import torch
 from torch import nn
 
 from .graph import DetectorGraph
-from .precision import check_precision
+from .precision import model_precision
 from .preprocess import PointPreprocess
 
 FORMAT_VERSION = "1"
@@ -74,7 +74,7 @@ def _compile(program: torch.export.ExportedProgram, options: dict) -> list:
 
 
 def export_detector(detector: nn.Module, preprocess: PointPreprocess, package_path: str,
-                    class_names: Sequence[str], precision: str = "fp32", example: Optional[torch.Tensor] = None,
+                    class_names: Sequence[str], example: Optional[torch.Tensor] = None,
                     feature_names: Optional[Sequence[str]] = None, extra_metadata: Optional[Dict[str, str]] = None
                     ) -> str:
     """Exports `detector` (eval mode, on its device) as an AOTInductor package of two models.
@@ -84,11 +84,11 @@ def export_detector(detector: nn.Module, preprocess: PointPreprocess, package_pa
     the second for an empty frame.
 
     Args:
-        detector: the trained detector (see `DetectorGraph`).
+        detector: the trained detector (see `DetectorGraph`), in fp32 or after `to_bf16_convolutions` (the
+            caller has checked that the device supports bf16).
         preprocess: the config's test pipeline in torch (`PointPreprocess.from_pipeline`).
         package_path: where the `.pt2` goes (its folder is created).
         class_names: the names of the label ids.
-        precision: 'fp32' or 'bf16' (the caller has checked that the device supports it).
         example: raw points to trace with [N, load_dim] (default: `example_points`).
         feature_names: the names of the raw point columns (stored for the user).
         extra_metadata: more `rgd3d.<key>` strings (e.g. the config and checkpoint used).
@@ -98,7 +98,6 @@ def export_detector(detector: nn.Module, preprocess: PointPreprocess, package_pa
     """
     from torch._inductor.package import package_aoti
 
-    check_precision(precision)
     if not str(package_path).endswith(".pt2"):
         raise ValueError(f"the package path must end in .pt2, got {package_path}")
     device = next(detector.parameters()).device
@@ -109,8 +108,8 @@ def export_detector(detector: nn.Module, preprocess: PointPreprocess, package_pa
     if frame.shape[0] < 2:
         raise ValueError(f"the example frame keeps {frame.shape[0]} points after the preprocessing "
                          f"({preprocess.describe()}); tracing needs at least 2")
-    graph = DetectorGraph(detector.eval(), precision).eval()
-    metadata = package_metadata(preprocess, class_names, precision, feature_names, extra_metadata)
+    graph = DetectorGraph(detector.eval()).eval()
+    metadata = package_metadata(preprocess, class_names, model_precision(detector), feature_names, extra_metadata)
     files = {PREPROCESS_MODEL: _compile(_export(preprocess, example), {}),
              DETECTOR_MODEL: _compile(_export(graph, frame), {"aot_inductor.metadata": metadata})}
     os.makedirs(os.path.dirname(os.path.abspath(package_path)), exist_ok=True)

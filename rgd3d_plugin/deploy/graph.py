@@ -10,7 +10,6 @@ from typing import Tuple
 import torch
 from torch import nn
 
-from .precision import bf16_convolutions, check_precision
 
 
 class DetectorGraph(nn.Module):
@@ -18,25 +17,22 @@ class DetectorGraph(nn.Module):
 
     Args:
         detector: a RadarGaussianDet3D in eval mode (data_preprocessor, extract_feat, pts_bbox_head with
-            forward and decode_by_feat).
-        precision: 'fp32', or 'bf16' for the convolutional parts (see `precision.bf16_convolutions`).
+            forward and decode_by_feat), in fp32 or after `precision.to_bf16_convolutions`.
     """
 
-    def __init__(self, detector: nn.Module, precision: str = "fp32") -> None:
+    def __init__(self, detector: nn.Module) -> None:
         super().__init__()
         self.detector = detector
-        self.precision = check_precision(precision)
 
     def forward(self, points: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Boxes (x, y, z_bottom, dx, dy, dz, yaw) in the radar frame with yaw in [-pi, pi), their scores
         (descending within each task) and labels (global class ids)."""
         head = self.detector.pts_bbox_head
-        with bf16_convolutions(self.detector, enabled=self.precision == "bf16"):
-            inputs = self.detector.data_preprocessor(dict(inputs=dict(points=[points])), False)["inputs"]
-            if "voxels" in inputs:
-                # Range-filtered points fill at least one pillar; the trace needs to know it (BatchNorm of the
-                # pillar features branches on emptiness). A voxel grid smaller than the range fails here.
-                torch._check(inputs["voxels"]["voxels"].numel() != 0)
-            maps = head(self.detector.extract_feat(inputs))
+        inputs = self.detector.data_preprocessor(dict(inputs=dict(points=[points])), False)["inputs"]
+        if "voxels" in inputs:
+            # Range-filtered points fill at least one pillar; the trace needs to know it (BatchNorm of the
+            # pillar features branches on emptiness). A voxel grid smaller than the range fails here.
+            torch._check(inputs["voxels"]["voxels"].numel() != 0)
+        maps = head(self.detector.extract_feat(inputs))
         boxes, scores, labels, keep = head.decode_by_feat(maps)
         return boxes[0][keep[0]], scores[0][keep[0]], labels[0][keep[0]]

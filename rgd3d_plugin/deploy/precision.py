@@ -1,21 +1,24 @@
-"""bf16 for the convolutional parts of a detector: autocast and channels_last, the rest in fp32.
+"""bf16 for the convolutional parts of a detector (backbone, neck, projection, head); the rest in fp32.
 
-At the paper's VoD size the detector is convolution-bound (backbone, neck and head are 99% of a CPU frame),
-and CPUs with AMX or AVX512-BF16 run bf16 convolutions several times faster in channels_last. The encoder's
-geometry, the splat and the box decoding keep fp32: `bf16_convolutions` enters autocast only inside the
-forward of `CONV_PARTS` (through forward hooks that are removed on exit) and returns the head's maps in fp32,
-so decoding and NMS never see bf16. Torch only: `rgd3d_plugin.deploy` must import without mmengine.
+At the paper's VoD size the detector is convolution-bound, and CPUs with AMX or AVX512-BF16 run bf16
+convolutions several times faster in channels_last. `to_bf16_convolutions` computes what
+`torch.autocast(dtype=torch.bfloat16)` would compute there, with the casts done once instead of per call:
+the convolution weights and biases are stored in bf16 and channels_last, the BEV map is cast to bf16 when it
+enters the backbone, BatchNorm keeps its fp32 statistics (autocast leaves it alone too), and the head's maps
+come back in fp32. So the encoder's geometry, the splat and the decoding with NMS never see bf16. The change
+is two stateless forward hooks and the weights' dtype, so eager calls, torch.compile and torch.export all
+see the same model. Torch only: `rgd3d_plugin.deploy` must import without mmengine.
 """
-import contextlib
-from typing import Iterator, List, Optional, Tuple
+from typing import List, Optional, Tuple
 
 import torch
 from torch import nn
 
 PRECISIONS = ("fp32", "bf16")
-# The detector's convolutional parts, by their mmdet3d attribute names; the first one receives the BEV map.
+# The detector's convolutional parts, by their mmdet3d attribute names; the first receives the BEV map and
+# the last returns the maps that are decoded.
 CONV_PARTS = ("pts_backbone", "pts_neck", "pts_bev_proj", "pts_bbox_head")
-_HEAD = "pts_bbox_head"
+_CONV_TYPES = (nn.Conv1d, nn.Conv2d, nn.Conv3d, nn.ConvTranspose1d, nn.ConvTranspose2d, nn.ConvTranspose3d)
 
 
 def check_precision(precision: str) -> str:
@@ -47,58 +50,44 @@ def resolve_precision(precision: str, device: torch.device) -> Tuple[str, Option
     return precision, None
 
 
-def conv_parts(model: nn.Module) -> List[Tuple[str, nn.Module]]:
+def conv_parts(model: nn.Module) -> List[nn.Module]:
     """The detector's convolutional submodules that exist (pts_neck and pts_bev_proj may be None)."""
-    if getattr(model, _HEAD, None) is None or getattr(model, CONV_PARTS[0], None) is None:
-        raise ValueError(f"{type(model).__name__} has no {CONV_PARTS[0]} and {_HEAD}: bf16 needs a detector "
+    if any(getattr(model, name, None) is None for name in (CONV_PARTS[0], CONV_PARTS[-1])):
+        raise ValueError(f"{type(model).__name__} has no {CONV_PARTS[0]} and {CONV_PARTS[-1]}: bf16 needs a detector "
                          f"with mmdet3d's attribute names")
-    return [(name, getattr(model, name)) for name in CONV_PARTS if getattr(model, name, None) is not None]
+    return [getattr(model, name) for name in CONV_PARTS if getattr(model, name, None) is not None]
 
 
-def to_channels_last(model: nn.Module) -> nn.Module:
-    """Stores the 4D weights of the convolutional parts in channels_last (values unchanged)."""
-    for _, module in conv_parts(model):
-        module.to(memory_format=torch.channels_last)
+def _bev_map_to_bf16(module: nn.Module, args: tuple) -> tuple:
+    return (args[0].to(torch.bfloat16, memory_format=torch.channels_last),) + tuple(args[1:])
+
+
+def _maps_to_fp32(module: nn.Module, args: tuple, output):
+    return torch.utils._pytree.tree_map(
+        lambda t: t.float() if isinstance(t, torch.Tensor) and t.is_floating_point() else t, output)
+
+
+def to_bf16_convolutions(model: nn.Module) -> nn.Module:
+    """Converts the detector in place: bf16 channels_last convolutions in backbone, neck, projection and head.
+
+    Returns:
+        `model`, whose `pts_backbone` casts its input to bf16 (channels_last) and whose `pts_bbox_head`
+        returns fp32 maps. Idempotent.
+    """
+    parts = conv_parts(model)
+    if getattr(model, "_bf16_convolutions", False):
+        return model
+    for part in parts:
+        for module in part.modules():
+            if isinstance(module, _CONV_TYPES):
+                module.to(torch.bfloat16)
+        part.to(memory_format=torch.channels_last)
+    parts[0].register_forward_pre_hook(_bev_map_to_bf16)
+    parts[-1].register_forward_hook(_maps_to_fp32)
+    model._bf16_convolutions = True
     return model
 
 
-def _to_fp32(outputs):
-    return torch.utils._pytree.tree_map(
-        lambda t: t.float() if isinstance(t, torch.Tensor) and t.is_floating_point() else t, outputs)
-
-
-@contextlib.contextmanager
-def bf16_convolutions(model: nn.Module, enabled: bool = True) -> Iterator[None]:
-    """Within the block, the detector's convolutional parts run under bf16 autocast in channels_last.
-
-    Each part enters autocast in a forward pre-hook and leaves it in a forward hook that also runs when
-    the forward raises; the head's outputs come back as fp32. With `enabled=False` nothing changes.
-    """
-    if not enabled:
-        yield
-        return
-    handles = []
-    for name, module in conv_parts(model):
-        contexts: List[torch.autocast] = []
-
-        def enter(mod, args, first=name == CONV_PARTS[0], contexts=contexts):
-            device_type = next(mod.parameters()).device.type
-            ctx = torch.autocast(device_type=device_type, dtype=torch.bfloat16)
-            ctx.__enter__()
-            contexts.append(ctx)
-            if first:  # the splatted BEV map arrives in the default (NCHW) layout
-                return (args[0].contiguous(memory_format=torch.channels_last),) + tuple(args[1:])
-            return None
-
-        def leave(mod, args, output, head=name == _HEAD, contexts=contexts):
-            if contexts:  # empty only when the pre-hook itself failed
-                contexts.pop().__exit__(None, None, None)
-            return _to_fp32(output) if head else None
-
-        handles.append(module.register_forward_pre_hook(enter))
-        handles.append(module.register_forward_hook(leave, always_call=True))
-    try:
-        yield
-    finally:
-        for handle in handles:
-            handle.remove()
+def model_precision(model: nn.Module) -> str:
+    """'bf16' after `to_bf16_convolutions`, else 'fp32'."""
+    return "bf16" if getattr(model, "_bf16_convolutions", False) else "fp32"
