@@ -2,7 +2,7 @@
 
     python tools/benchmark.py CONFIG [CHECKPOINT] [--samples 100] [--warmup 5] [--device cpu|cuda]
                               [--compare CONFIG2 [--compare-checkpoint CKPT2]] [--compile] [--json]
-                              [--cfg-options k=v ...]
+                              [--precision fp32|bf16] [--exported PACKAGE.pt2] [--cfg-options k=v ...]
 
 Times `model.test_step(frame)` (host-to-device copy, voxelisation for pillar models, encoder, splat or
 scatter, backbone, neck, head, decoding and circle NMS) between device synchronisations, after warm-up,
@@ -10,7 +10,11 @@ over the config's test frames preloaded in memory (data loading is excluded, as 
 come from a second pass. `--compare` benchmarks a second config in the same run, alternating the two
 models frame by frame so both meet the same machine load (fps_ratio = fps of CONFIG / fps of CONFIG2).
 `--compile` also times the tensor-mode forward (points -> head outputs) eager and under torch.compile.
-`--json` prints one JSON object as the last line.
+`--precision bf16` runs the convolutional parts in bf16 (autocast, channels_last) and also times the fp32
+model in the same run. `--exported PACKAGE` (tools/export.py) times, interleaved on the same frames, eager
+fp32, eager at --precision, torch.compile of the exported function (raw points -> boxes, at --precision)
+and the package (on the frames' raw point files; it runs the test pipeline itself): `modes` in the output,
+with each mode's speed-up over eager fp32. `--json` prints one JSON object as the last line.
 """
 import argparse
 import json
@@ -20,7 +24,14 @@ import torch
 from mmengine.config import DictAction
 from mmengine.dataset import pseudo_collate
 
-from rgd3d_plugin.engine.inference import build_detector, build_test_dataset, load_config
+from rgd3d_plugin.apis import init_detector
+from rgd3d_plugin.apis.pipeline import test_pipeline_cfg
+from rgd3d_plugin.datasets.kitti_io import read_points
+from rgd3d_plugin.deploy import load
+from rgd3d_plugin.deploy.graph import DetectorGraph
+from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
+from rgd3d_plugin.deploy.preprocess import PointPreprocess
+from rgd3d_plugin.engine.inference import build_test_dataset
 from rgd3d_plugin.engine.timing import STAGES, StageTimer, synchronize, time_calls, time_interleaved
 
 
@@ -36,6 +47,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--compare-checkpoint", metavar="CKPT2")
     parser.add_argument("--compile", action="store_true", help="also time torch.compile of the tensor forward")
     parser.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    parser.add_argument("--precision", choices=PRECISIONS, default="fp32",
+                        help="bf16: the convolutions in bf16 (fp32 where the device lacks it); fp32 timed too")
+    parser.add_argument("--exported", metavar="PACKAGE", help="a package of tools/export.py, timed in the same run")
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
                         help="override entries of both configs, e.g. test_dataloader.dataset.data_root=DIR")
     args = parser.parse_args(argv)
@@ -45,33 +59,79 @@ def parse_args(argv=None) -> argparse.Namespace:
     return args
 
 
-def load_model_and_frames(config: str, checkpoint, cfg_options: dict, device: torch.device, count: int):
-    """The model in eval mode on `device`, and up to `count` test frames as batch-1 collated batches."""
-    cfg = load_config(config, cfg_options)
-    model = build_detector(cfg, checkpoint, device)
-    dataset = build_test_dataset(cfg)
-    return model, [pseudo_collate([dataset[i]]) for i in range(min(count, len(dataset)))]
+def load_model_and_frames(config: str, checkpoint, cfg_options: dict, device: torch.device, count: int,
+                          precision: str = "fp32"):
+    """The model in eval mode on `device` (at `precision`), and up to `count` test frames as batch-1 collated
+    batches, with the dataset."""
+    model = init_detector(config, checkpoint, device, cfg_options, precision)
+    dataset = build_test_dataset(model.cfg)
+    return model, [pseudo_collate([dataset[i]]) for i in range(min(count, len(dataset)))], dataset
 
 
 @torch.no_grad()
 def benchmark(runs, args: argparse.Namespace) -> list:
     """Times each (config, checkpoint) of `runs`, frame by frame in turn (a fair ratio on a busy machine)."""
     device = torch.device(args.device)
-    loaded = [load_model_and_frames(config, ckpt, args.cfg_options, device, args.samples) for config, ckpt in runs]
-    timed = [[frames[i % len(frames)] for i in range(args.samples)] for _, frames in loaded]
-    all_times = time_interleaved([model.test_step for model, _ in loaded], timed, device, args.warmup)
+    loaded = [load_model_and_frames(config, ckpt, args.cfg_options, device, args.samples, args.precision)
+              for config, ckpt in runs]
+    timed = [[frames[i % len(frames)] for i in range(args.samples)] for _, frames, _ in loaded]
+    all_times = time_interleaved([model.test_step for model, _, _ in loaded], timed, device, args.warmup)
     results = []
-    for (config, ckpt), (model, frames), frames_timed, times in zip(runs, loaded, timed, all_times):
+    for (config, ckpt), (model, frames, _), frames_timed, times in zip(runs, loaded, timed, all_times):
         with StageTimer(model, device) as timer:
             for frame in frames_timed[: args.stage_samples]:
                 timer.run(lambda f=frame: model.test_step(f))
-        result = dict(config=config, checkpoint=ckpt, device=str(device), samples=len(times),
-                      unique_frames=len(frames), fps=len(times) / sum(times),
+        result = dict(config=config, checkpoint=ckpt, device=str(device), precision=model_precision(model),
+                      samples=len(times), unique_frames=len(frames), fps=len(times) / sum(times),
                       ms_per_frame=1e3 * sum(times) / len(times), stages_ms=timer.mean_ms())
         if args.compile:
             result["compile"] = compile_gain(model, frames, device, args.warmup)
         results.append(result)
+    model, frames, dataset = loaded[0]
+    if model_precision(model) == "bf16" or args.exported:
+        results[0]["modes"] = deployment_modes(args, model, frames, dataset, device)
     return results
+
+
+def raw_points(dataset, index: int, load_dim: int) -> torch.Tensor:
+    """The unprocessed columns of a test frame's point file (what an exported package takes)."""
+    return torch.from_numpy(read_points(dataset.get_data_info(index)["lidar_path"], load_dim))
+
+
+def deployment_modes(args: argparse.Namespace, model, frames: list, dataset, device: torch.device) -> dict:
+    """Eager fp32, eager at --precision, torch.compile and the package, interleaved frame by frame.
+
+    Returns:
+        {mode: dict(ms_per_frame, speedup_vs_eager_fp32)} (plus `first_call_s` for torch.compile).
+    """
+    reference = model
+    if model_precision(model) != "fp32":
+        reference = init_detector(args.config, args.checkpoint, device, args.cfg_options, "fp32")
+    calls = {"eager fp32": (reference.test_step, frames)}
+    if model_precision(model) != "fp32":
+        calls[f"eager {model_precision(model)}"] = (model.test_step, frames)
+    first_call_s = None
+    if args.exported:
+        runner = load(args.exported, device)
+        preprocess = PointPreprocess.from_pipeline(test_pipeline_cfg(model.cfg)).to(device)
+        raw = [raw_points(dataset, i, preprocess.load_dim).to(device) for i in range(len(frames))]
+        # radius_neighbors' pair count is data-dependent: trace through it instead of breaking the graph.
+        torch._dynamo.config.capture_dynamic_output_shape_ops = True
+        graph = torch.nn.Sequential(preprocess, DetectorGraph(model)).eval()
+        compiled = torch.compile(graph, dynamic=True)
+        start = time.perf_counter()
+        compiled(raw[0])
+        synchronize(device)
+        first_call_s = time.perf_counter() - start
+        calls[f"torch.compile {model_precision(model)}"] = (compiled, raw)
+        calls[f"exported {runner.precision}"] = (runner, raw)
+    timed = [[xs[i % len(xs)] for i in range(args.samples)] for _, xs in calls.values()]
+    times = time_interleaved([fn for fn, _ in calls.values()], timed, device, args.warmup)
+    ms = {name: 1e3 * sum(t) / len(t) for name, t in zip(calls, times)}
+    modes = {name: dict(ms_per_frame=v, speedup_vs_eager_fp32=ms["eager fp32"] / v) for name, v in ms.items()}
+    if first_call_s is not None:
+        modes[f"torch.compile {model_precision(model)}"]["first_call_s"] = first_call_s
+    return modes
 
 
 def compile_gain(model, frames, device: torch.device, warmup: int) -> dict:
@@ -98,13 +158,17 @@ def compile_gain(model, frames, device: torch.device, warmup: int) -> dict:
 
 
 def report(result: dict) -> str:
-    lines = [f"{result['config']} on {result['device']}: {result['fps']:.2f} fps "
+    lines = [f"{result['config']} on {result['device']} ({result['precision']}): {result['fps']:.2f} fps "
              f"({result['ms_per_frame']:.2f} ms per frame, {result['samples']} frames, batch 1)"]
     lines += [f"  {stage:<16} {result['stages_ms'][stage]:9.3f} ms" for stage in STAGES]
     if "compile" in result:
         c = result["compile"]
         lines.append(f"  tensor forward: eager {c['eager_ms']:.2f} ms, compiled {c['compiled_ms']:.2f} ms "
                      f"(x{c['speedup']:.2f}; first call {c['first_call_s']:.1f} s; {c['graph_breaks']} graph breaks)")
+    for name, mode in result.get("modes", {}).items():
+        first = f" (first call {mode['first_call_s']:.1f} s)" if "first_call_s" in mode else ""
+        lines.append(f"  {name:<22} {mode['ms_per_frame']:9.2f} ms per frame  "
+                     f"x{mode['speedup_vs_eager_fp32']:.2f} vs eager fp32{first}")
     return "\n".join(lines)
 
 
