@@ -10,11 +10,11 @@ over the config's test frames preloaded in memory (data loading is excluded, as 
 come from a second pass. `--compare` benchmarks a second config in the same run, alternating the two
 models frame by frame so both meet the same machine load (fps_ratio = fps of CONFIG / fps of CONFIG2).
 `--compile` also times the tensor-mode forward (points -> head outputs) eager and under torch.compile.
-`--precision bf16` runs the convolutional parts in bf16 (autocast, channels_last) and also times the fp32
-model in the same run. `--exported PACKAGE` (tools/export.py) times, interleaved on the same frames, eager
-fp32, eager at --precision, torch.compile of the exported function (raw points -> boxes, at --precision)
-and the package (on the frames' raw point files; it runs the test pipeline itself): `modes` in the output,
-with each mode's speed-up over eager fp32. `--json` prints one JSON object as the last line.
+`--precision bf16` runs the convolutional parts in bf16 (channels_last) and also times the fp32 model in
+the same run. `--exported PACKAGE` (tools/export.py) times, interleaved on the same frames, eager fp32, eager
+at --precision, the package (on the frames' raw point files: it runs the test pipeline itself) and, with
+--compile, torch.compile of the package's function (raw points -> boxes, at --precision): `modes` in the
+output, with each mode's speed-up over eager fp32. `--json` prints one JSON object as the last line.
 """
 import argparse
 import json
@@ -99,10 +99,11 @@ def raw_points(dataset, index: int, load_dim: int) -> torch.Tensor:
 
 
 def deployment_modes(args: argparse.Namespace, model, frames: list, dataset, device: torch.device) -> dict:
-    """Eager fp32, eager at --precision, torch.compile and the package, interleaved frame by frame.
+    """Eager fp32, eager at --precision, the package and (--compile) torch.compile, interleaved frame by frame.
 
     Returns:
-        {mode: dict(ms_per_frame, speedup_vs_eager_fp32)} (plus `first_call_s` for torch.compile).
+        {mode: dict(ms_per_frame, speedup_vs_eager_fp32, speedup_vs_eager_same_precision)} (plus
+        `first_call_s` for torch.compile); mode names end with their precision.
     """
     reference = model
     if model_precision(model) != "fp32":
@@ -115,20 +116,25 @@ def deployment_modes(args: argparse.Namespace, model, frames: list, dataset, dev
         runner = load(args.exported, device)
         preprocess = PointPreprocess.from_pipeline(test_pipeline_cfg(model.cfg)).to(device)
         raw = [raw_points(dataset, i, preprocess.load_dim).to(device) for i in range(len(frames))]
-        # radius_neighbors' pair count is data-dependent: trace through it instead of breaking the graph.
-        torch._dynamo.config.capture_dynamic_output_shape_ops = True
-        graph = torch.nn.Sequential(preprocess, DetectorGraph(model)).eval()
-        compiled = torch.compile(graph, dynamic=True)
-        start = time.perf_counter()
-        compiled(raw[0])
-        synchronize(device)
-        first_call_s = time.perf_counter() - start
-        calls[f"torch.compile {model_precision(model)}"] = (compiled, raw)
+        if args.compile:
+            # radius_neighbors' pair count is data-dependent: trace through it instead of breaking the graph.
+            torch._dynamo.config.capture_dynamic_output_shape_ops = True
+            compiled = torch.compile(torch.nn.Sequential(preprocess, DetectorGraph(model)).eval(), dynamic=True)
+            start = time.perf_counter()
+            compiled(raw[0])
+            synchronize(device)
+            first_call_s = time.perf_counter() - start
+            calls[f"torch.compile {model_precision(model)}"] = (compiled, raw)
         calls[f"exported {runner.precision}"] = (runner, raw)
     timed = [[xs[i % len(xs)] for i in range(args.samples)] for _, xs in calls.values()]
     times = time_interleaved([fn for fn, _ in calls.values()], timed, device, args.warmup)
     ms = {name: 1e3 * sum(t) / len(t) for name, t in zip(calls, times)}
-    modes = {name: dict(ms_per_frame=v, speedup_vs_eager_fp32=ms["eager fp32"] / v) for name, v in ms.items()}
+    modes = {}
+    for name, v in ms.items():
+        modes[name] = dict(ms_per_frame=v, speedup_vs_eager_fp32=ms["eager fp32"] / v)
+        same = f"eager {name.split()[-1]}"  # the eager mode at this mode's precision, when timed
+        if same in ms:
+            modes[name]["speedup_vs_eager_same_precision"] = ms[same] / v
     if first_call_s is not None:
         modes[f"torch.compile {model_precision(model)}"]["first_call_s"] = first_call_s
     return modes
@@ -167,8 +173,10 @@ def report(result: dict) -> str:
                      f"(x{c['speedup']:.2f}; first call {c['first_call_s']:.1f} s; {c['graph_breaks']} graph breaks)")
     for name, mode in result.get("modes", {}).items():
         first = f" (first call {mode['first_call_s']:.1f} s)" if "first_call_s" in mode else ""
+        same = mode.get("speedup_vs_eager_same_precision")
+        same = f", x{same:.2f} vs eager {name.split()[-1]}" if same is not None and name.split()[-1] != "fp32" else ""
         lines.append(f"  {name:<22} {mode['ms_per_frame']:9.2f} ms per frame  "
-                     f"x{mode['speedup_vs_eager_fp32']:.2f} vs eager fp32{first}")
+                     f"x{mode['speedup_vs_eager_fp32']:.2f} vs eager fp32{same}{first}")
     return "\n".join(lines)
 
 
