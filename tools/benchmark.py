@@ -25,7 +25,7 @@ from mmengine.config import DictAction
 from mmengine.dataset import pseudo_collate
 
 from rgd3d_plugin.apis import init_detector
-from rgd3d_plugin.apis.pipeline import test_pipeline_cfg
+from rgd3d_plugin.apis.pipeline import config_test_pipeline
 from rgd3d_plugin.datasets.kitti_io import read_points
 from rgd3d_plugin.deploy import load
 from rgd3d_plugin.deploy.graph import DetectorGraph
@@ -114,7 +114,7 @@ def deployment_modes(args: argparse.Namespace, model, frames: list, dataset, dev
     first_call_s = None
     if args.exported:
         runner = load(args.exported, device)
-        preprocess = PointPreprocess.from_pipeline(test_pipeline_cfg(model.cfg)).to(device)
+        preprocess = PointPreprocess.from_pipeline(config_test_pipeline(model.cfg)).to(device)
         raw = [raw_points(dataset, i, preprocess.load_dim).to(device) for i in range(len(frames))]
         if args.compile:
             # radius_neighbors' pair count is data-dependent: trace through it instead of breaking the graph.

@@ -21,7 +21,7 @@ from mmengine.config import DictAction
 
 from rgd3d_plugin.apis import init_detector
 from rgd3d_plugin.apis.inference import predict_frame
-from rgd3d_plugin.apis.pipeline import FramePipeline, test_pipeline_cfg
+from rgd3d_plugin.apis.pipeline import FramePipeline, config_test_pipeline
 from rgd3d_plugin.deploy import load
 from rgd3d_plugin.deploy.export import example_points, export_detector
 from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
@@ -74,7 +74,7 @@ def main(argv=None) -> dict:
     args = parse_args(argv)
     model = init_detector(args.config, args.checkpoint, args.device, args.cfg_options, args.precision)
     pipeline = FramePipeline(model.cfg, note_no_calib=False)  # the package does not crop either
-    preprocess = PointPreprocess.from_pipeline(test_pipeline_cfg(model.cfg))
+    preprocess = PointPreprocess.from_pipeline(config_test_pipeline(model.cfg))
     example = torch.from_numpy(pipeline.raw_points(args.example, args.example)) if args.example \
         else example_points(preprocess)
     start = time.perf_counter()

@@ -35,7 +35,7 @@ class LoadPointsFromDict(LoadPointsFromFile):
         return results
 
 
-def test_pipeline_cfg(cfg: Config) -> list:
+def config_test_pipeline(cfg: Config) -> list:
     """The transforms of `cfg.test_dataloader.dataset.pipeline` (or `cfg.test_pipeline`)."""
     dataset = (cfg.get("test_dataloader") or {}).get("dataset") or {}
     pipeline = dataset.get("pipeline", cfg.get("test_pipeline"))
@@ -50,7 +50,7 @@ def dataset_type(cfg: Config) -> Optional[str]:
 
 def load_points_cfg(cfg: Config) -> dict:
     """The arguments of the test pipeline's LoadPointsFromFile (its first transform)."""
-    first = test_pipeline_cfg(cfg)[0]
+    first = config_test_pipeline(cfg)[0]
     if first.get("type") != "LoadPointsFromFile":
         raise ValueError(f"{cfg.filename}: the test pipeline must start with LoadPointsFromFile to run on "
                          f"point files or arrays, but starts with {first.get('type')!r}")
@@ -72,7 +72,7 @@ class FramePipeline:
 
     def __init__(self, cfg: Config, calib: Calib = None, image_shape: Optional[Sequence[int]] = None,
                  pcd_fields: Optional[Sequence[str]] = None, note_no_calib: bool = True) -> None:
-        transforms = test_pipeline_cfg(cfg)
+        transforms = config_test_pipeline(cfg)
         load_args = load_points_cfg(cfg)
         self.loader = LoadPointsFromDict(**load_args)
         self.rest = [TRANSFORMS.build(t) for t in transforms[1:]]
