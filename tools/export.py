@@ -1,6 +1,6 @@
 """Export a trained detector as a deployable AOTInductor package (`.pt2`), then check it against eager.
 
-    python tools/export.py CONFIG CHECKPOINT --out model.pt2 [--precision fp32|bf16] [--device cpu|cuda]
+    python tools/export.py CONFIG [CHECKPOINT] --out model.pt2 [--precision fp32|bf16] [--device cpu|cuda]
                            [--example FRAME] [--cfg-options k=v ...]
 
 The package maps one frame's raw points (float32 [N, D]: the config's point columns, radar frame, as in the
@@ -9,7 +9,7 @@ runs the config's test pipeline itself (non-finite rows dropped, normalisation, 
 config has it, the range filter) but no camera field-of-view crop. Load it with `rgd3d_plugin.deploy.load`
 (torch and the op library only) or from C++ (examples/cpp_inference). After compiling, the package runs on
 the example frame (FRAME: a point file; default: synthetic points) and its boxes are compared with eager
-`inference_detector`. docs/inference.md has the details.
+`inference_detector`. Without CHECKPOINT the weights are random (for timing). docs/inference.md has the details.
 """
 import argparse
 import os
@@ -31,7 +31,7 @@ from rgd3d_plugin.deploy.preprocess import PointPreprocess
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description="Export a 3D detector as an AOTInductor package")
     parser.add_argument("config")
-    parser.add_argument("checkpoint")
+    parser.add_argument("checkpoint", nargs="?", help="weights (random initialisation if omitted: for timing)")
     parser.add_argument("--out", required=True, help="the package file, ending in .pt2")
     parser.add_argument("--precision", choices=PRECISIONS, default="fp32",
                         help="bf16: the convolutions in bf16 (fp32 where the device lacks it)")
@@ -40,7 +40,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={}, help="override config entries")
     args = parser.parse_args(argv)
     for path, what in ((args.config, "config"), (args.checkpoint, "checkpoint")):
-        if not os.path.isfile(path):
+        if path is not None and not os.path.isfile(path):
             parser.error(f"{what} {path} does not exist")
     if not args.out.endswith(".pt2"):
         parser.error(f"--out must end in .pt2, got {args.out}")
@@ -79,8 +79,9 @@ def main(argv=None) -> dict:
         else example_points(preprocess)
     start = time.perf_counter()
     export_detector(model, preprocess, args.out, model.dataset_meta["classes"], example=example,
-                    feature_names=pipeline.names, extra_metadata=dict(config=os.path.abspath(args.config),
-                                                                      checkpoint=os.path.abspath(args.checkpoint)))
+                    feature_names=pipeline.names,
+                    extra_metadata=dict(config=os.path.abspath(args.config),
+                                        checkpoint=os.path.abspath(args.checkpoint) if args.checkpoint else "none"))
     seconds = time.perf_counter() - start
     runner = load(args.out, torch.device(args.device))
     with torch.no_grad():

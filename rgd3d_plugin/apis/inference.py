@@ -4,6 +4,7 @@ import logging
 import os
 from typing import List, Optional, Sequence, Union
 
+import numpy as np
 import torch
 from mmengine.config import Config
 from mmengine.dataset import pseudo_collate
@@ -15,7 +16,7 @@ from rgd3d_plugin.engine.inference import build_detector, load_config
 
 from .pipeline import Calib, FramePipeline
 
-Frame = Union[str, os.PathLike, "np.ndarray", torch.Tensor]  # noqa: F821
+Frame = Union[str, os.PathLike, np.ndarray, torch.Tensor]
 
 
 def class_names(cfg: Config, model: torch.nn.Module) -> List[str]:

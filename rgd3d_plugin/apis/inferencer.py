@@ -13,6 +13,7 @@ import os
 from typing import Dict, List, Optional, Sequence
 
 import torch
+from mmengine.config import Config
 from mmengine.dataset import pseudo_collate
 from mmengine.infer import BaseInferencer
 from mmengine.logging import print_log
@@ -110,16 +111,16 @@ class RadarDet3DInferencer(BaseInferencer):
 
     def _init_model(self, cfg, weights: Optional[str], device: str = "cpu") -> torch.nn.Module:
         """`init_detector` (safe checkpoint loading, precision), instead of the base class's loader."""
-        config = cfg if cfg.filename else None
-        if config is None:
-            raise ValueError("RadarDet3DInferencer needs a config file (the checkpoint's own config is not read)")
-        return init_detector(config, weights, device, self._cfg_options, self._precision)
+        if not isinstance(cfg, Config) or not cfg.filename:
+            raise ValueError("RadarDet3DInferencer needs a config file or a Config read from one (the config "
+                             "stored in a checkpoint is not used)")
+        return init_detector(cfg, weights, device, self._cfg_options, self._precision)
 
     def _init_pipeline(self, cfg) -> FramePipeline:
         return FramePipeline(self.model.cfg, self._calib, self._image_shape, self._pcd_fields)
 
     def _init_collate(self, cfg):
-        return pseudo_collate  # the test loaders' collate; any batch size gives the same boxes (ref §7)
+        return pseudo_collate  # the test loaders' collate; batches give the same boxes up to float rounding
 
     def _init_visualizer(self, cfg):
         return None  # pictures come from rgd3d_plugin.visualization (see `visualize`)
@@ -131,7 +132,7 @@ class RadarDet3DInferencer(BaseInferencer):
         Args:
             inputs: a point file, a folder of them, an array / tensor [N, D], or a list of those.
             return_datasamples: return the Det3DDataSamples instead of JSON-ready dicts.
-            batch_size: frames per forward pass (any size gives the same boxes).
+            batch_size: frames per forward pass (the same boxes at any size, up to float rounding).
             out_dir: where the files go ('' writes nothing).
             score_thr: the lowest score kept in the outputs.
             draw_bev: write `<id>_bev.png`.

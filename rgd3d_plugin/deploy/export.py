@@ -58,7 +58,7 @@ def package_metadata(preprocess: PointPreprocess, class_names: Sequence[str], pr
     return meta
 
 
-def _export(module: nn.Module, example: torch.Tensor) -> torch.export.ExportedProgram:
+def export_program(module: nn.Module, example: torch.Tensor) -> torch.export.ExportedProgram:
     """torch.export of `module(points)` with the number of points dynamic, from 1 to MAX_POINTS."""
     num_points = torch.export.Dim("num_points", min=1, max=MAX_POINTS)
     with torch.no_grad():
@@ -110,7 +110,7 @@ def export_detector(detector: nn.Module, preprocess: PointPreprocess, package_pa
                          f"({preprocess.describe()}); tracing needs at least 2")
     graph = DetectorGraph(detector.eval()).eval()
     metadata = package_metadata(preprocess, class_names, model_precision(detector), feature_names, extra_metadata)
-    files = {PREPROCESS_MODEL: _compile(_export(preprocess, example), {}),
-             DETECTOR_MODEL: _compile(_export(graph, frame), {"aot_inductor.metadata": metadata})}
+    files = {PREPROCESS_MODEL: _compile(export_program(preprocess, example), {}),
+             DETECTOR_MODEL: _compile(export_program(graph, frame), {"aot_inductor.metadata": metadata})}
     os.makedirs(os.path.dirname(os.path.abspath(package_path)), exist_ok=True)
     return package_aoti(package_path, files)
