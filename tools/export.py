@@ -90,6 +90,9 @@ def main(argv=None) -> dict:
           f"in {seconds:.0f} s: raw points [N, {runner.point_dim}] ({', '.join(pipeline.names)}) -> boxes, "
           f"scores, labels; in-graph preprocessing: {preprocess.describe()}")
     print(f"check on the example frame ({len(example)} points): {check}")
+    if args.checkpoint is None:
+        print("(random weights: their scores are nearly equal everywhere, so float rounding changes which candidates "
+              "are kept; compare with a trained checkpoint)")
     return dict(check, seconds=seconds, path=args.out)
 
 
