@@ -1,5 +1,5 @@
 """Fixtures of the deployment tests: the quick demo's checkpoint, exported packages (one export each per
-session: AOTInductor compiles for minutes on 2 cores) and the parity check of the issue's tolerances."""
+session: AOTInductor compiles for minutes on 2 cores) and the parity check."""
 import os
 import pathlib
 import subprocess
@@ -90,7 +90,7 @@ def canonical(boxes, scores, labels):
 
 
 def assert_parity(got, want, where):
-    """The issue's tolerances: the same boxes, centres and sizes within 1e-4 m, yaw within 1e-4 rad, scores
+    """The parity tolerances: the same boxes, centres and sizes within 1e-4 m, yaw within 1e-4 rad, scores
     within 1e-5, the same labels."""
     (b, s, lab), (wb, ws, wl) = canonical(*got), canonical(*want)
     assert len(b) == len(wb), f"{where}: {len(b)} boxes vs {len(wb)}"

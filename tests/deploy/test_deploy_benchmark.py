@@ -22,6 +22,7 @@ def test_benchmark_times_eager_precisions_and_the_package_in_one_run(demo_dir, d
     assert set(modes) == want
     for name, mode in modes.items():
         assert mode["ms_per_frame"] > 0
-        assert mode["speedup_vs_eager_fp32"] == pytest.approx(modes["eager fp32"]["ms_per_frame"] / mode["ms_per_frame"])
+        eager_ms = modes["eager fp32"]["ms_per_frame"]
+        assert mode["speedup_vs_eager_fp32"] == pytest.approx(eager_ms / mode["ms_per_frame"])
     assert modes["exported fp32"]["speedup_vs_eager_same_precision"] == modes["exported fp32"]["speedup_vs_eager_fp32"]
     assert "exported fp32" in out and "vs eager fp32" in out

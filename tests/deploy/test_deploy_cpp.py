@@ -1,5 +1,6 @@
 """examples/cpp_inference built with CMake against the torch wheel's libtorch: its boxes equal the Python
-runner's and eager's (the issue's tolerances), for the RGD3D and the CenterPoint-Pillar packages."""
+runner's, and eager's within the parity tolerances (1e-4 m, 1e-4 rad, 1e-5), for the RGD3D and the
+CenterPoint-Pillar packages."""
 import importlib.util
 import shutil
 import subprocess

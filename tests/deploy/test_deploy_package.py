@@ -1,5 +1,5 @@
-"""The exported packages against eager inference_detector (the issue's tolerances) on the three real VoD frames
-and 20 synthetic frames, in a process where mmengine cannot be imported, and their errors."""
+"""The exported packages against eager inference_detector (parity tolerances 1e-4 m, 1e-4 rad, 1e-5) on the
+three real VoD frames and 20 synthetic frames, in a process where mmengine cannot be imported, and their errors."""
 import json
 import os
 import subprocess
