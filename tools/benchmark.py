@@ -174,7 +174,8 @@ def report(result: dict) -> str:
     for name, mode in result.get("modes", {}).items():
         first = f" (first call {mode['first_call_s']:.1f} s)" if "first_call_s" in mode else ""
         same = mode.get("speedup_vs_eager_same_precision")
-        same = f", x{same:.2f} vs eager {name.split()[-1]}" if same is not None and name.split()[-1] != "fp32" else ""
+        show_same = same is not None and not name.startswith("eager") and name.split()[-1] != "fp32"
+        same = f", x{same:.2f} vs eager {name.split()[-1]}" if show_same else ""
         lines.append(f"  {name:<22} {mode['ms_per_frame']:9.2f} ms per frame  "
                      f"x{mode['speedup_vs_eager_fp32']:.2f} vs eager fp32{same}{first}")
     return "\n".join(lines)

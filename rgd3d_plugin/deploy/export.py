@@ -68,9 +68,10 @@ def export_program(module: nn.Module, example: torch.Tensor) -> torch.export.Exp
 def _compile(program: torch.export.ExportedProgram, options: dict) -> list:
     """AOTInductor compilation of one program into the files `package_aoti` bundles."""
     args, kwargs = program.example_inputs
-    # freezing folds BatchNorm into the convolutions and pre-packs their weights (a large part of the gain).
+    # No freezing (BatchNorm folding, weight pre-packing): inductor's freezing pass fails on the data-dependent
+    # sizes of radius_neighbors and the range filter (torch 2.13: "AssertionError: u17 -> u1").
     return torch._inductor.aot_compile(program.module(check_guards=False), args, kwargs,
-                                       options=dict(options, freezing=True, **{"aot_inductor.package": True}))
+                                       options=dict(options, **{"aot_inductor.package": True}))
 
 
 def export_detector(detector: nn.Module, preprocess: PointPreprocess, package_path: str,
