@@ -34,7 +34,7 @@ TASK_UTILS = _child("task util", root.TASK_UTILS, ["rgd3d_plugin.models"])
 VISUALIZERS = _child("visualizer", root.VISUALIZERS, ["rgd3d_plugin.visualization"])
 VISBACKENDS = _child("vis_backend", root.VISBACKENDS)
 LOG_PROCESSORS = _child("log_processor", root.LOG_PROCESSORS)
-INFERENCERS = _child("inferencer", root.INFERENCERS)
+INFERENCERS = _child("inferencer", root.INFERENCERS, ["rgd3d_plugin.apis"])
 FUNCTIONS = _child("function", root.FUNCTIONS)
 
 

@@ -1,7 +1,7 @@
 """CenterPoint detection head for radar boxes (x, y, z, dx, dy, dz, yaw[, vx, vy]), with the Box Gaussian Loss."""
 import logging
 from types import MappingProxyType
-from typing import Dict, List, Mapping, Optional, Sequence, Union
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import torch
 from mmengine.logging import print_log
@@ -281,6 +281,25 @@ class CenterHead(BaseModule):
             Per frame InstanceData with bboxes_3d [K, 7] (z at the box bottom, yaw in [-pi, pi); [K, 9] with
             velocity), scores_3d [K], labels_3d [K] int64 global class ids.
         """
+        boxes, scores, labels, keep = self.decode_by_feat(preds)
+        results = []
+        for b in range(boxes.shape[0]):
+            k = keep[b]
+            frame_boxes = boxes[b][k]
+            box_type = (batch_input_metas[b] or {}).get("box_type_3d") if batch_input_metas else None
+            if box_type is not None:
+                frame_boxes = box_type(frame_boxes, frame_boxes.shape[-1])
+            results.append(InstanceData(bboxes_3d=frame_boxes, scores_3d=scores[b][k], labels_3d=labels[b][k]))
+        return results
+
+    def decode_by_feat(self, preds: List[Dict[str, torch.Tensor]]) -> Tuple[torch.Tensor, ...]:
+        """`predict_by_feat` before the per-frame selection, as plain tensors (what torch.export can trace).
+
+        Returns:
+            boxes [B, M, 7] (z at the box bottom, yaw in [-pi, pi); [B, M, 9] with velocity), scores [B, M],
+            labels [B, M] int64 global class ids and keep [B, M] bool (the candidates of every task that pass
+            the filters and the NMS).
+        """
         if self.test_cfg is None:
             raise ValueError("CenterHead needs test_cfg (min_radius, post_max_size) to predict")
         boxes, scores, labels, keeps = [], [], [], []
@@ -296,12 +315,4 @@ class CenterHead(BaseModule):
         # Gravity centre -> bottom, yaw -> [-pi, pi).
         boxes = torch.cat([boxes[..., :2], boxes[..., 2:3] - boxes[..., 5:6] / 2, boxes[..., 3:6],
                            wrap_angle(boxes[..., 6:7]), boxes[..., BOX_SIZE:]], dim=-1)
-        results = []
-        for b in range(boxes.shape[0]):
-            k = keep[b]
-            frame_boxes = boxes[b][k]
-            box_type = (batch_input_metas[b] or {}).get("box_type_3d") if batch_input_metas else None
-            if box_type is not None:
-                frame_boxes = box_type(frame_boxes, frame_boxes.shape[-1])
-            results.append(InstanceData(bboxes_3d=frame_boxes, scores_3d=scores[b][k], labels_3d=labels[b][k]))
-        return results
+        return boxes, scores, labels, keep
