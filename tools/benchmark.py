@@ -1,12 +1,13 @@
-"""Frames per second of a detector at batch 1, and time per stage (spec 8, without its bugs).
+"""Frames per second of a detector at batch 1, and time per stage (the authors' timing, ref §29, without its bugs).
 
     python tools/benchmark.py CONFIG [CHECKPOINT] [--samples 100] [--warmup 5] [--device cpu|cuda]
                               [--compare CONFIG2 [--compare-checkpoint CKPT2]] [--compile] [--json]
                               [--precision fp32|bf16] [--exported PACKAGE.pt2] [--cfg-options k=v ...]
+                              [--allow-unsafe-checkpoints]
 
 Times `model.test_step(frame)` (host-to-device copy, voxelisation for pillar models, encoder, splat or
 scatter, backbone, neck, head, decoding and circle NMS) between device synchronisations, after warm-up,
-over the config's test frames preloaded in memory (data loading is excluded, as in the spec). Stage times
+over the config's test frames preloaded in memory (data loading is excluded, as in the authors' timing). Stage times
 come from a second pass. `--compare` benchmarks a second config in the same run, alternating the two
 models frame by frame so both meet the same machine load (fps_ratio = fps of CONFIG / fps of CONFIG2).
 `--compile` also times the tensor-mode forward (points -> head outputs) eager and under torch.compile.
@@ -33,6 +34,8 @@ from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
 from rgd3d_plugin.engine.inference import build_test_dataset
 from rgd3d_plugin.engine.timing import STAGES, StageTimer, synchronize, time_calls, time_interleaved
+from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
+from rgd3d_plugin.utils.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -52,7 +55,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--exported", metavar="PACKAGE", help="a package of tools/export.py, timed in the same run")
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
                         help="override entries of both configs, e.g. test_dataloader.dataset.data_root=DIR")
+    add_unsafe_checkpoint_argument(parser)
     args = parser.parse_args(argv)
+    apply_unsafe_checkpoint_argument(args)
     for name in ("samples", "warmup", "stage_samples"):
         if getattr(args, name) < (1 if name != "warmup" else 0):
             parser.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
@@ -197,4 +202,5 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
+    apply_thread_policy()
     main()

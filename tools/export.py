@@ -1,7 +1,7 @@
 """Export a trained detector as a deployable AOTInductor package (`.pt2`), then check it against eager.
 
     python tools/export.py CONFIG [CHECKPOINT] --out model.pt2 [--precision fp32|bf16] [--device cpu|cuda]
-                           [--example FRAME] [--cfg-options k=v ...]
+                           [--example FRAME] [--cfg-options k=v ...] [--allow-unsafe-checkpoints]
 
 The package maps one frame's raw points (float32 [N, D]: the config's point columns, radar frame, as in the
 dataset's .bin files; not normalised, not range-filtered) to boxes [K, 7], scores [K] and labels [K]; it
@@ -26,6 +26,8 @@ from rgd3d_plugin.deploy import load
 from rgd3d_plugin.deploy.export import example_points, export_detector
 from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
+from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
+from rgd3d_plugin.utils.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -38,7 +40,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--device", default="cpu", help="the device the package runs on (cpu, cuda)")
     parser.add_argument("--example", help="a point file to trace with and to check the package on")
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={}, help="override config entries")
+    add_unsafe_checkpoint_argument(parser)
     args = parser.parse_args(argv)
+    apply_unsafe_checkpoint_argument(args)
     for path, what in ((args.config, "config"), (args.checkpoint, "checkpoint")):
         if path is not None and not os.path.isfile(path):
             parser.error(f"{what} {path} does not exist")
@@ -97,4 +101,5 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
+    apply_thread_policy()
     main()

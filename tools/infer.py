@@ -3,6 +3,7 @@
     python tools/infer.py CONFIG CHECKPOINT INPUT [INPUT ...] --out-dir DIR [--calib FILE|DIR]
                           [--image-shape H W] [--score-thr S] [--device cpu|cuda] [--show]
                           [--precision fp32|bf16] [--pcd-fields NAME ...] [--batch-size B] [--cfg-options k=v ...]
+                          [--allow-unsafe-checkpoints]
 
 INPUT: point files (`.bin` float32 rows of the config's point columns, `.npy` [N, D] arrays, `.pcd` ASCII or
 binary) or folders of them. Writes per frame DIR/<id>.json (boxes in the radar frame, scores, labels, class
@@ -17,6 +18,8 @@ from mmengine.config import DictAction
 
 from rgd3d_plugin.apis import RadarDet3DInferencer
 from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
+from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
+from rgd3d_plugin.utils.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -38,7 +41,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help="PCD field names of the config's point columns, in order")
     parser.add_argument("--batch-size", type=int, default=1, help="frames per forward pass")
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={}, help="override config entries")
+    add_unsafe_checkpoint_argument(parser)
     args = parser.parse_args(argv)
+    apply_unsafe_checkpoint_argument(args)
     for path, what in ((args.config, "config"), (args.checkpoint, "checkpoint")):
         if not os.path.isfile(path):
             parser.error(f"{what} {path} does not exist")
@@ -62,4 +67,5 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
+    apply_thread_policy()
     main()

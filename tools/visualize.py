@@ -19,7 +19,7 @@ from mmengine.dataset import pseudo_collate
 
 from rgd3d_plugin.engine.inference import build_detector, build_test_dataset, load_config
 from rgd3d_plugin.engine.prediction_hook import gt_boxes_of
-from rgd3d_plugin.utils.checkpoint_loading import UNSAFE_ENV
+from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
 from rgd3d_plugin.utils.threads import apply_thread_policy
 from rgd3d_plugin.visualization import save_bev, save_camera_boxes, save_feature_maps
 
@@ -38,12 +38,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
                         help="override entries of both configs, e.g. test_dataloader.dataset.data_root=DIR")
     parser.add_argument("--device", default="cpu")
-    parser.add_argument("--allow-unsafe-checkpoints", action="store_true",
-                        help=f"load checkpoints that need full unpickling, which can run code they hold: only "
-                             f"for files you trust (the same as {UNSAFE_ENV}=1)")
+    add_unsafe_checkpoint_argument(parser)
     args = parser.parse_args(argv)
-    if args.allow_unsafe_checkpoints:
-        os.environ[UNSAFE_ENV] = "1"
+    apply_unsafe_checkpoint_argument(args)
     return args
 
 

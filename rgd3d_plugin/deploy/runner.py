@@ -6,7 +6,7 @@ from typing import Dict, List, Optional, Tuple
 import torch
 from torch._inductor.package import load_package
 
-from rgd3d_plugin.ops import _library
+from rgd3d_plugin.ops import build_info
 
 from .export import DETECTOR_MODEL, PREPROCESS_MODEL
 
@@ -31,10 +31,10 @@ class DetectorRunner:
     def __init__(self, path: str, device: Optional[torch.device] = None) -> None:
         if not os.path.isfile(path):
             raise FileNotFoundError(f"exported package not found: {path}")
-        loaded, error = _library._load()  # registers the compiled ops the package calls
-        if not loaded:
+        library = build_info()  # loads rgd3d_plugin._C, which registers the compiled ops the package calls
+        if not library["compiled"]:
             raise RuntimeError(f"{path}: the package calls the compiled ops of rgd3d_plugin._C, which is not "
-                               f"available ({error}); build it with `pip install -e . --no-build-isolation`")
+                               f"available ({library['error']}); build it with `pip install -e . --no-build-isolation`")
         self.device = torch.device(device) if device is not None else torch.device("cpu")
         index = self.device.index if self.device.index is not None else -1
         try:

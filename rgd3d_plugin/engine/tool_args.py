@@ -11,6 +11,19 @@ from rgd3d_plugin.registry import RUNNERS
 from rgd3d_plugin.utils.checkpoint_loading import UNSAFE_ENV
 
 
+def add_unsafe_checkpoint_argument(parser: argparse.ArgumentParser) -> None:
+    """`--allow-unsafe-checkpoints`: the knowing opt-out of safe checkpoint loading (docs/reliability.md)."""
+    parser.add_argument("--allow-unsafe-checkpoints", action="store_true",
+                        help=f"load checkpoints that need full unpickling (weights_only=False), which can run "
+                             f"code they hold: only for files you trust (the same as {UNSAFE_ENV}=1)")
+
+
+def apply_unsafe_checkpoint_argument(args: argparse.Namespace) -> None:
+    """Makes `--allow-unsafe-checkpoints` act on every checkpoint this process loads."""
+    if args.allow_unsafe_checkpoints:
+        os.environ[UNSAFE_ENV] = "1"
+
+
 def add_run_arguments(parser: argparse.ArgumentParser, cfg_example: str) -> None:
     """`--work-dir`, `--cfg-options`, `--launcher`, `--allow-unsafe-checkpoints` and torch.distributed's
     `--local-rank` (mmdet3d's names); the tool adds its positional arguments first."""
@@ -18,9 +31,7 @@ def add_run_arguments(parser: argparse.ArgumentParser, cfg_example: str) -> None
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
                         help=f"override config entries, e.g. {cfg_example}")
     parser.add_argument("--launcher", choices=["none", "pytorch", "slurm"], default="none")
-    parser.add_argument("--allow-unsafe-checkpoints", action="store_true",
-                        help=f"load checkpoints that need full unpickling (weights_only=False), which can run "
-                             f"code they hold: only for files you trust (the same as {UNSAFE_ENV}=1)")
+    add_unsafe_checkpoint_argument(parser)
     # torch.distributed.launch passes --local-rank; torchrun sets LOCAL_RANK.
     parser.add_argument("--local-rank", "--local_rank", type=int, default=0, help=argparse.SUPPRESS)
 
@@ -29,8 +40,7 @@ def parse_run_arguments(parser: argparse.ArgumentParser, argv: Optional[Sequence
     """Parses `argv` and applies what acts on the process: LOCAL_RANK, and the unsafe-checkpoint opt-out."""
     args = parser.parse_args(argv)
     os.environ.setdefault("LOCAL_RANK", str(args.local_rank))
-    if args.allow_unsafe_checkpoints:
-        os.environ[UNSAFE_ENV] = "1"
+    apply_unsafe_checkpoint_argument(args)
     return args
 
 
