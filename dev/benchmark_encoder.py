@@ -34,7 +34,7 @@ from rgd3d_plugin.models.voxelization import Voxelization
 from rgd3d_plugin.utils.shared_data import shared_data_dir
 
 DEV = pathlib.Path(__file__).resolve().parent
-DATASETS = {  # name: (sub-folder glob, dims, (mean, std) of spec §1.4, range, (H, W), pillar z size)
+DATASETS = {  # name: (sub-folder glob, dims, (mean, std) of ref §3, range, (H, W), pillar z size)
     "VoD": ("vod_example/radar/training/velodyne", 7, ([0, 0, 0, -12.339, -2.818, 0.037, 0],
                                                       [1, 1, 1, 13.240, 1.926, 1.929, 1]),
             [0.0, -25.6, -3.0, 51.2, 25.6, 2.0], (320, 320), 5.0),

@@ -24,7 +24,7 @@ from rgd3d_plugin.utils.shared_data import shared_data_dir
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
-RANGES = {"vod": [0, -25.6, -3, 51.2, 25.6, 2], "tj4d": [0, -39.68, -4, 69.12, 39.68, 2]}  # spec 0
+RANGES = {"vod": [0, -25.6, -3, 51.2, 25.6, 2], "tj4d": [0, -39.68, -4, 69.12, 39.68, 2]}  # ref §1
 FEATURES = {"vod": ["RCS", "v_r", "v_r_comp", "time"], "tj4d": ["V_r", "Range", "Power", "Alpha", "Beta"]}
 CLASSES = {"vod": ["Car", "Pedestrian", "Cyclist"], "tj4d": ["Car", "Pedestrian", "Cyclist", "Truck"]}
 NEAR = 25.0  # m, the split of the per-object counts

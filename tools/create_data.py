@@ -21,7 +21,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--out-dir", help="where the infos and velodyne_reduced/ go (default: the root)")
     parser.add_argument("--radar-scans", type=int, choices=[1, 3, 5], default=None,
                         help="VoD only: single-scan radar/ or the accumulated radar_3_scans/radar_5_scans "
-                             "(default 5, the authors' choice, spec 1.1)")
+                             "(default 5, the authors' choice, ref §1)")
     parser.add_argument("--image-shape", type=int, nargs=2, metavar=("H", "W"), default=None,
                         help="image size for frames without an image file (default: the dataset's, "
                              "see docs/datasets_prepare.md)")

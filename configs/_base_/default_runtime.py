@@ -1,4 +1,4 @@
-# Runtime shared by every config: scope, runner, hooks, logging (spec section 6: checkpoint every epoch,
+# Runtime shared by every config: scope, runner, hooks, logging (ref §21, §22: checkpoint every epoch,
 # text + TensorBoard logs).
 default_scope = 'rgd3d_plugin'
 # Applies the torch >= 2.6 checkpoint-loading fix and registers the Runner, hooks and vis backends.

@@ -3,7 +3,7 @@
 For each split file in `ImageSets/`, writes `<out_dir>/<prefix>_infos_<split>.pkl` (mmengine
 format: `metainfo` + `data_list`) and, once per frame, the points inside the camera's field of view
 to `<out_dir>/<radar folder>/{training,testing}/velodyne_reduced/<id>.bin` (what the authors train and test on,
-spec 1.1/1.2). Paths in the info files are relative to `out_dir`, which is the dataset's `data_root`.
+ref §1). Paths in the info files are relative to `out_dir`, which is the dataset's `data_root`.
 """
 import os
 from dataclasses import dataclass
@@ -19,7 +19,7 @@ from .kitti_io import read_calib, read_image_shape, read_label, read_points, rea
 
 INFO_VERSION = 1
 # mmdet3d's remove_outside_points keeps points in the image frustum between these depths (metres);
-# the authors' FOV crop goes through it (spec 1.1).
+# the authors' FOV crop goes through it (ref §2).
 FOV_NEAR_CLIP = 0.001
 FOV_FAR_CLIP = 100.0
 # (H, W) used when a dataset copy has no images. VoD: read from the devkit's example images
@@ -27,7 +27,7 @@ FOV_FAR_CLIP = 100.0
 # images; 960 x 1280 is an assumption consistent with its P2 principal point (625, 462): see
 # docs/datasets_prepare.md.
 DEFAULT_IMAGE_SHAPE = {"vod": (1216, 1936), "tj4d": (960, 1280)}
-NUM_POINT_FEATURES = {"vod": 7, "tj4d": 8}  # spec 1.4
+NUM_POINT_FEATURES = {"vod": 7, "tj4d": 8}  # ref §3
 VOD_RADAR_FOLDERS = {1: ("radar",), 3: ("radar_3_scans", "radar_3frames"), 5: ("radar_5_scans", "radar_5frames")}
 _IMAGE_EXTENSIONS = (".jpg", ".png", ".jpeg")
 

@@ -18,7 +18,7 @@ class KittiRadarDataset(BaseDataset):
     `ann_info` (`gt_bboxes_3d` [M, 7] float32 radar frame, `gt_labels_3d` [M] int64, -1 for classes
     not in `metainfo['classes']`, DontCare removed) and, in test mode, `eval_ann_info` (the raw
     camera-frame annos, every line). In training, a frame whose pipeline leaves no ground truth is
-    replaced by a random other frame when `filter_empty_gt` (mmdet3d's behaviour, spec 1.6).
+    replaced by a random other frame when `filter_empty_gt` (mmdet3d's behaviour, ref §5).
 
     Args:
         ann_file: the info .pkl, relative to `data_root` unless absolute.

@@ -5,7 +5,7 @@ from .kitti_radar_dataset import KittiRadarDataset
 
 @DATASETS.register_module()
 class TJ4DDataset(KittiRadarDataset):
-    """TJ4DRadSet frames (spec 1.2): classes Car, Pedestrian, Cyclist, Truck (spec 1.5).
+    """TJ4DRadSet frames (ref §1): classes Car, Pedestrian, Cyclist, Truck (ref §4).
 
     Other classes ('Other', ...) get label -1 and are removed by ObjectNameFilter. See
     KittiRadarDataset for the arguments and the data info fields.

@@ -5,7 +5,7 @@ from .kitti_radar_dataset import KittiRadarDataset
 
 @DATASETS.register_module()
 class VoDDataset(KittiRadarDataset):
-    """View-of-Delft radar frames (spec 1.1): classes Car, Pedestrian, Cyclist (spec 1.5).
+    """View-of-Delft radar frames (ref §1): classes Car, Pedestrian, Cyclist (ref §4).
 
     Other VoD classes (bicycle, rider, ...) get label -1 and are removed by ObjectNameFilter. See
     KittiRadarDataset for the arguments and the data info fields.

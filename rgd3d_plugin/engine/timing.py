@@ -1,6 +1,6 @@
-"""Device-synchronised timing of a detector: frames per second and time per stage (spec 8, without its bugs).
+"""Device-synchronised timing of a detector: frames per second and time per stage (the authors' timing, ref §29, without its bugs).
 
-The authors' `timing.py` (spec 8) times `model(...)` per frame between two `cuda.synchronize` calls after
+The authors' `timing.py` (ref §29) times `model(...)` per frame between two `cuda.synchronize` calls after
 5 warm-up frames; it double-counts the last frame and cannot take `--samples` on the command line. Here:
 every timed frame counts once, stage times come from a second, separate pass (the extra synchronisations
 at stage boundaries never touch the fps figure), and CPU and CUDA share the code.

@@ -39,6 +39,6 @@ def ap_r40(prec: np.ndarray) -> float:
 def ap_sum41(prec: np.ndarray) -> float:
     """TJ4DRadSet's "AP40": the sum of all 41 samples (recall 0 included) over 40, in percent.
 
-    Up to 102.5 for a perfect detector (spec section 7.3).
+    Up to 102.5 for a perfect detector (ref §27).
     """
     return _sequential_sum(prec) / 40 * 100

@@ -5,7 +5,7 @@ from rgd3d_plugin.registry import METRICS
 
 from .kitti_metric import KittiStyleMetric
 
-# spec 5.5 / 7.1: the authors' VoD post_center_range, used as pcd_limit_range in the KITTI conversion
+# ref §19 / §24: the authors' VoD post_center_range, used as pcd_limit_range in the KITTI conversion
 VOD_PCD_LIMIT_RANGE = (-5.0, -30.6, -6.0, 56.2, 30.6, 5.0)
 
 
@@ -18,9 +18,9 @@ class VoDMetric(KittiStyleMetric):
     `save_best='vod/entire_area/mAP_3d'`.
 
     Args:
-        pcd_limit_range: radar-frame range for the KITTI conversion (default: spec 5.5's VoD range).
+        pcd_limit_range: radar-frame range for the KITTI conversion (default: the authors' VoD range, ref §19).
         vod_devkit_1_0_3: reproduce vod-tudelft 1.0.3 (the paper's numbers) instead of the devkit
-            repository's current semantics (spec 7.2).
+            repository's current semantics (ref §26).
         result_dir: write `<sample_idx>.txt` KITTI result files there.
         collect_device, prefix, collect_dir: see mmengine's BaseMetric.
     """

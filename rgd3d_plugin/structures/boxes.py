@@ -4,9 +4,9 @@ Radar boxes are [x, y, z_bottom, dx, dy, dz, yaw] in the radar frame (x forward,
 centre of the box's bottom face, its extent along its heading (dx), across it (dy) and upwards (dz),
 and the heading angle from +x towards +y. KITTI camera boxes are a bottom-centre `location` in the
 camera frame (x right, y down, z forward), `dimensions` (l, h, w) and `rotation_y` about the camera's y
-axis. The conversion is mmdet3d's (spec 1.5 of ../shared/docs/official-implementation.md): the bottom
+axis. The conversion is mmdet3d's (docs/reference-implementation.md §4): the bottom
 centre goes through inv(R0_rect @ Tr_velo_to_cam), (l, h, w) -> (dx=l, dy=w, dz=h) and
-yaw = -ry - pi/2, wrapped; the calibration's small rotation is not applied to the yaw (spec 9.20).
+yaw = -ry - pi/2, wrapped; the calibration's small rotation is not applied to the yaw (ref §4).
 
 `wrap_angle`, `box_corners_3d` and `points_in_boxes` take numpy arrays or torch tensors and return the
 same kind; the camera/radar conversions work in float64 numpy (they run once per frame, off the hot path).
@@ -193,7 +193,7 @@ def project_to_image(points: np.ndarray, calib: Dict[str, np.ndarray]) -> np.nda
 def radar_boxes_to_kitti_annos(boxes, scores, labels, class_names: Sequence[str],
                                calib: Dict[str, np.ndarray], image_shape: Sequence[int],
                                limit_range: Sequence[float]) -> Dict[str, np.ndarray]:
-    """Radar-frame predictions -> one frame's KITTI result dict (spec 7.1).
+    """Radar-frame predictions -> one frame's KITTI result dict (ref §24).
 
     The 2D box is the min/max of the 8 corners projected under P2 @ R0_rect @ Tr_velo_to_cam,
     clipped to [0, W] x [0, H]. A box is kept when its unclipped 2D box overlaps the image

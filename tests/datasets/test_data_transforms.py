@@ -15,7 +15,7 @@ from rgd3d_plugin.structures import camera_to_radar_boxes, points_in_boxes
 from rgd3d_plugin.structures.data_sample import Det3DDataSample
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "_base_" / "datasets"
-# Spec 1.4 of ../shared/docs/official-implementation.md, typed from the spec
+# The authors' constants (docs/reference-implementation.md §3), typed in by hand
 VOD_MEAN, VOD_STD = [0, 0, 0, -12.339, -2.818, 0.037, 0], [1, 1, 1, 13.240, 1.926, 1.929, 1]
 TJ4D_MEAN, TJ4D_STD = [0, 0, 0, -6.569, 86.196, 10.526, -1.093, -0.347], [1, 1, 1, 1.496, 70.192, 3.643, 20.438, 3.902]
 
@@ -128,7 +128,7 @@ def test_augmentations_keep_points_inside_their_boxes(frame, request):
             assert len(changed) == 0
         else:  # real points can lie on a face: a float32 rounding may move one across it, no more
             assert len(changed) <= 1, changed
-        np.testing.assert_array_equal(results["points"][:, 3:], points[:, 3:])  # features unchanged (spec 1.4)
+        np.testing.assert_array_equal(results["points"][:, 3:], points[:, 3:])  # features unchanged (ref §3)
 
 
 def test_rotation_scale_translation_formulas():

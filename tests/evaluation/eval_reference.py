@@ -1,5 +1,5 @@
 """Independent, slow, float64 references for the evaluator tests (plain loops, written from the
-definitions in ../shared/docs/official-implementation.md section 7 and the KITTI devkit's rules)."""
+definitions in docs/reference-implementation.md §25-§27 and the KITTI devkit's rules)."""
 import math
 
 
@@ -65,7 +65,7 @@ def iou(gt, gi, dt, di, metric, dt_rotation_offset=0.0):
 # ---- flags: 0 counts, 1 ignored, -1 not taking part -------------------------------------------
 
 def tj4d_flags(gt, dt, cls, level):
-    """Spec 7.3: range levels from |location| (0 < r <= 50: 0, 50 < r <= 70: 1, else 2), cumulative."""
+    """Ref §27: range levels from |location| (0 < r <= 50: 0, 50 < r <= 70: 1, else 2), cumulative."""
     g = []
     for i, name in enumerate(gt["name"]):
         x, y, z = gt["location"][i]
@@ -80,7 +80,7 @@ def tj4d_flags(gt, dt, cls, level):
 
 
 def vod_flags(gt, dt, cls, roi):
-    """Spec 7.2: height <= 40 px or occlusion > 4 ignores a GT; detections: height < 40 px first,
+    """Ref §25: height <= 40 px or occlusion > 4 ignores a GT; detections: height < 40 px first,
     then (roi) the corridor, then the class."""
     def out(loc):
         return loc[0] < -4 or loc[0] > 4 or loc[2] > 25

@@ -4,13 +4,13 @@ import torch
 
 VOD_RANGE = [0.0, -25.6, -3.0, 51.2, 25.6, 2.0]
 TJ4D_RANGE = [0.0, -39.68, -4.0, 69.12, 39.68, 2.0]
-# Spec §1.4: per-column (mean, std) normalisation of the loader.
+# Ref §3: per-column (mean, std) normalisation of the loader.
 VOD_NORM = ([0, 0, 0, -12.339, -2.818, 0.037, 0], [1, 1, 1, 13.240, 1.926, 1.929, 1])
 TJ4D_NORM = ([0, 0, 0, -6.569, 86.196, 10.526, -1.093, -0.347], [1, 1, 1, 1.496, 70.192, 3.643, 20.438, 3.902])
 
 
 def authors_encoder_cfg(in_channels, pc_range, output_shape):
-    """Spec §2 values, with the type name of this package."""
+    """The authors' values (ref §9-§11), with the type name of this package."""
     return dict(type="PointGaussianEncoder", in_channels=in_channels, out_channels=64, pc_range=pc_range,
                 output_shape=output_shape, lfa_cfg=dict(radius=0.32, reduce="mean"), gfa_cfg=True,
                 gaussian_cfg=dict(max_offset=0.0, max_scale=1.0, pred_opacities=False))

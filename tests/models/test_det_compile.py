@@ -1,4 +1,4 @@
-"""Issue 8: torch.compile(fullgraph=True) of RGD3D's tensor-mode forward (points -> head outputs) on CPU:
+"""torch.compile(fullgraph=True) of RGD3D's tensor-mode forward (points -> head outputs) on CPU:
 no graph break at the custom ops (radius_neighbors, bev_gaussian_splat), dynamic point counts, eager results."""
 import pathlib
 

@@ -1,5 +1,5 @@
 """Every config under configs/ loads and builds its model; the ablation rows and the schedule say what the
-paper and the spec say."""
+paper and docs/reference-implementation.md say."""
 import functools
 import math
 import pathlib
@@ -78,7 +78,7 @@ def test_ablation_rows_switch_the_right_parts():
 
 
 def test_schedule_matches_spec_formula():
-    """Simulate the configured schedulers over 3 epochs of 300 iterations against spec 6's closed form."""
+    """Simulate the configured schedulers over 3 epochs of 300 iterations against the closed form of ref §21."""
     cfg = Config.fromfile(str(CONFIGS / "_base_" / "schedules" / "rgd3d_24e.py"))
     assert cfg.optim_wrapper.optimizer.type == "AdamW" and cfg.optim_wrapper.optimizer.weight_decay == 0.01
     assert cfg.optim_wrapper.clip_grad.max_norm == 35 and cfg.train_cfg.max_epochs == 24

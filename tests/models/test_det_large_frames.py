@@ -1,4 +1,4 @@
-"""Issue 9: a frame of 100,000 points beside an empty and a single-point frame trains and predicts through the
+"""A frame of 100,000 points beside an empty and a single-point frame trains and predicts through the
 real RGD3D VoD layout (PGE's LFA + splat, SECOND, FPN, CenterHead) with memory linear in N (no N x N matrix)."""
 import pathlib
 import resource

@@ -18,12 +18,12 @@ def test_second_and_fpn_shapes_and_structure():
     convs = [m for m in backbone.modules() if isinstance(m, nn.Conv2d)]
     assert len(convs) == 3 + 3 + 5 + 5 and all(c.bias is None for c in convs)
     bns = [m for m in backbone.modules() if isinstance(m, nn.BatchNorm2d)]
-    assert all(bn.eps == 1e-3 and bn.momentum == 0.01 for bn in bns)  # spec 4
+    assert all(bn.eps == 1e-3 and bn.momentum == 0.01 for bn in bns)  # ref §13
     neck = SECONDFPN(in_channels=[8, 16, 32], out_channels=[4, 4, 4], upsample_strides=[1, 2, 4])
     (fused,) = neck(outs)
     assert fused.shape == (2, 12, 16, 24)
     deconvs = [m for m in neck.modules() if isinstance(m, nn.ConvTranspose2d)]
-    assert [d.stride[0] for d in deconvs] == [1, 2, 4]  # a deconv even at stride 1 (spec 4)
+    assert [d.stride[0] for d in deconvs] == [1, 2, 4]  # a deconv even at stride 1 (ref §13)
 
 
 def test_backbone_and_neck_errors():
@@ -60,7 +60,7 @@ def test_default_init_applies_prior_and_authors_init_skips_it():
     authors = MODELS.build(tiny_model_cfg(authors_init=True))
     default_conv = authors.pts_backbone.blocks[0][0].weight.detach().clone()
     authors.init_weights()
-    assert not torch.allclose(_heatmap_biases(authors), torch.tensor(-2.19))  # spec 5.6: the prior is dead
+    assert not torch.allclose(_heatmap_biases(authors), torch.tensor(-2.19))  # ref §20: the prior is dead
     assert torch.equal(authors.pts_backbone.blocks[0][0].weight, default_conv)  # no Kaiming re-init
     # The ConvModule equivalents are Kaiming-normal (fan_out) from construction on, in both modes.
     conv = authors.pts_bbox_head.shared_conv.conv

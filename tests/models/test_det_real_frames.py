@@ -74,7 +74,7 @@ def test_tj4d_sample_frame(tj4d_sample, cfg_name):
 
 @pytest.mark.parametrize("cfg_name", ["rgd3d_vod.py", "centerpoint_pillar_vod.py"])
 def test_empty_and_single_point_frames_with_the_real_encoders(cfg_name):
-    """Issue 9: a batch of empty frames trains and predicts nothing; a lone point is fine too."""
+    """A batch of empty frames trains and predicts nothing; a lone point is fine too."""
     model = small_config_model(CONFIGS / "_base_" / "models" / cfg_name, [0, -5.12, -3, 10.24, 5.12, 2],
                                [0.16, 0.16, 5], [64, 64, 1])
     empty = torch.zeros(0, 7)

@@ -39,7 +39,7 @@ def test_authors_configs_run_on_real_frames(dataset, request):
         cfg = authors_encoder_cfg(8, TJ4D_RANGE, [496, 432])
     encoder = MODELS.build(cfg)
     assert encoder.point_cloud_range == cfg["pc_range"] and encoder.output_shape == cfg["output_shape"]
-    assert encoder.attributes.linear.in_features == 3 + cfg["in_channels"] + 128  # spec §2.4: 138 / 139
+    assert encoder.attributes.linear.in_features == 3 + cfg["in_channels"] + 128  # ref §11: 138 / 139
     g = encoder(frames)
     check_gaussians(g, frames)
     assert torch.equal(g.means, torch.cat(frames)[:, :3])  # max_offset 0: the means are the points

@@ -1,5 +1,5 @@
 # TJ4DRadSet, as the authors train and evaluate it.
-# Numbers: ../shared/docs/official-implementation.md (the spec), sections 0, 1.4, 1.6-1.8 and 10.
+# The authors' values: docs/reference-implementation.md §1, §3, §5-§7.
 # Prepare with `python tools/create_data.py tj4d --root-path data/tj4d` (docs/datasets_prepare.md).
 # data_root is the create_data out dir; override it in every loader, e.g.
 #   --cfg-options train_dataloader.dataset.data_root=DIR val_dataloader.dataset.data_root=DIR
@@ -9,15 +9,15 @@ data_root = 'data/tj4d/'
 info_prefix = 'tj4d'
 class_names = ['Car', 'Pedestrian', 'Cyclist', 'Truck']
 metainfo = dict(classes=class_names)
-point_cloud_range = [0, -39.68, -4, 69.12, 39.68, 2]  # spec 0
-# spec 1.4, verbatim: X, Y, Z, V_r, Range, Power, Alpha, Beta
+point_cloud_range = [0, -39.68, -4, 69.12, 39.68, 2]  # ref §1
+# ref §3, verbatim: X, Y, Z, V_r, Range, Power, Alpha, Beta
 point_norm_mean = [0, 0, 0, -6.569, 86.196, 10.526, -1.093, -0.347]
 point_norm_std = [1, 1, 1, 1.496, 70.192, 3.643, 20.438, 3.902]
 load_points = dict(type='LoadPointsFromFile', coord_type='LIDAR', load_dim=8, use_dim=8,
                    norm_mean=point_norm_mean, norm_std=point_norm_std)
-remove_duplicates = dict(type='RemoveDuplicatePoints', atol=1e-4)  # spec 1.6 step 2, train and test
+remove_duplicates = dict(type='RemoveDuplicatePoints', atol=1e-4)  # ref §6, train and test
 
-train_pipeline = [  # spec 1.6
+train_pipeline = [  # ref §5
     load_points,
     remove_duplicates,
     dict(type='LoadAnnotations3D', with_bbox_3d=True, with_label_3d=True),
@@ -30,7 +30,7 @@ train_pipeline = [  # spec 1.6
     dict(type='PointShuffle'),
     dict(type='Pack3DDetInputs', keys=['points', 'gt_bboxes_3d', 'gt_labels_3d']),
 ]
-test_pipeline = [  # spec 1.7
+test_pipeline = [  # ref §7
     load_points,
     remove_duplicates,
     dict(type='PointsRangeFilter', point_cloud_range=point_cloud_range),
@@ -38,7 +38,7 @@ test_pipeline = [  # spec 1.7
 ]
 
 train_dataloader = dict(
-    batch_size=8,  # spec 1.8
+    batch_size=8,  # ref §5
     num_workers=0,
     persistent_workers=False,
     sampler=dict(type='DefaultSampler', shuffle=True),
@@ -46,13 +46,13 @@ train_dataloader = dict(
     dataset=dict(type=dataset_type, data_root=data_root, ann_file=info_prefix + '_infos_train.pkl',
                  metainfo=metainfo, pipeline=train_pipeline, test_mode=False, filter_empty_gt=True))
 val_dataloader = dict(
-    batch_size=1,  # the authors' test batch (spec 1.8, quirk 9.10)
+    batch_size=1,  # the authors' test batch (ref §7)
     num_workers=0,
     persistent_workers=False,
     drop_last=False,
     sampler=dict(type='DefaultSampler', shuffle=False),
     collate_fn=dict(type='pseudo_collate'),
-    # the authors validate on test (spec 1.2)
+    # the authors validate on test (ref §1)
     dataset=dict(type=dataset_type, data_root=data_root, ann_file=info_prefix + '_infos_test.pkl',
                  metainfo=metainfo, pipeline=test_pipeline, test_mode=True))
 test_dataloader = val_dataloader

@@ -1,6 +1,6 @@
 """KITTI label lines of a scene, in the camera frame, through the shared box conversion.
 
-Every box goes through `structures.boxes.radar_boxes_to_kitti_annos` (radar -> camera by spec 1.5,
+Every box goes through `structures.boxes.radar_boxes_to_kitti_annos` (radar -> camera by ref §4,
 2D box = the 8 corners projected with P2 and clipped to the image, alpha = ry - atan2(x, z)), and the
 numbers are written with Python's shortest round-trip repr, so reading a line back and converting it
 with `camera_to_radar_boxes` gives the scene's box to float64 precision.

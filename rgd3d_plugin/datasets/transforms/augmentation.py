@@ -12,7 +12,7 @@ def _boxes(results: dict) -> np.ndarray:
 
 @TRANSFORMS.register_module()
 class GlobalRotScaleTrans:
-    """Rotates about z, scales, then translates the points' xyz and the boxes (spec 1.6, step 4).
+    """Rotates about z, scales, then translates the points' xyz and the boxes (ref §5).
 
     Rotation by theta ~ U(rot_range) is counter-clockwise seen from above: (x, y) -> R(theta) (x, y)
     and yaw -> yaw + theta. Scaling s ~ U(scale_ratio_range) multiplies xyz and the box sizes;
@@ -70,7 +70,7 @@ class GlobalRotScaleTrans:
 
 @TRANSFORMS.register_module()
 class RandomFlip3D:
-    """Random BEV flips of points and boxes (spec 1.6, step 5).
+    """Random BEV flips of points and boxes (ref §5).
 
     Horizontal: y -> -y, yaw -> -yaw. Vertical: x -> -x, yaw -> pi - yaw. Records
     `pcd_horizontal_flip` and `pcd_vertical_flip`.

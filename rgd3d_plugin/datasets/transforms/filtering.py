@@ -1,4 +1,4 @@
-"""Filters: points and objects by range (strict, spec 1.6 steps 6-7), objects by class."""
+"""Filters: points and objects by range (strict, ref §5), objects by class."""
 from typing import Sequence
 
 import numpy as np

@@ -14,7 +14,7 @@ class LoadPointsFromFile:
     """Reads `results['lidar_path']` into `results['points']` [N, len(use_dim)] float32.
 
     Points with a NaN or Inf in any column are dropped (the count is logged). Then every loaded
-    column is normalised as (p - norm_mean) / norm_std (the authors' LoadPointsFromFileV2, spec 1.4;
+    column is normalised as (p - norm_mean) / norm_std (the authors' LoadPointsFromFileV2, ref §3;
     the per-dataset constants are set in configs/_base_/datasets/), and `use_dim` columns are kept.
 
     Args:

@@ -9,7 +9,7 @@ class RemoveDuplicatePoints:
     """Merges points whose xyz coincide on a grid of `atol` metres by averaging all their columns.
 
     The coordinates are rounded to multiples of `atol`; the output comes in lexicographic order of
-    the rounded (x, y, z), as the authors' torch.unique-based version (spec 1.6, quirk 9.13).
+    the rounded (x, y, z), as the authors' torch.unique-based version (ref §6).
 
     Args:
         atol: grid size in metres (the authors use 1e-4).

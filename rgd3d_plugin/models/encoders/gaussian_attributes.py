@@ -13,7 +13,7 @@ _OFFSET, _SCALE, _ROT, _OPACITY, _FEAT = slice(0, 3), slice(3, 6), slice(6, 10),
 def point_geometry(xyz: torch.Tensor) -> torch.Tensor:
     """[N, 3] → [N, 3] (range r, azimuth atan2(y, x), polar elevation from +z).
 
-    The elevation is atan2(√(x² + y²), z), equal to the authors' arccos(z / r) for r > 0 (spec §2.1) and
+    The elevation is atan2(√(x² + y²), z), equal to the authors' arccos(z / r) for r > 0 (ref §8) and
     finite (0) at the sensor origin, where arccos(z / r) is NaN.
     """
     x, y, z = xyz.unbind(-1)
@@ -26,7 +26,7 @@ class GaussianAttributes(nn.Module):
 
     μ = p + (2σ(g₀:₃) − 1)·max_offset, s = σ(g₃:₆)·max_scale, q = g₆:₁₀/‖g₆:₁₀‖ (w, x, y, z),
     o = σ(g₁₀) if pred_opacities else 1, features = g₁₁:. The offset rows start at zero (authors), so with
-    max_offset > 0 the means start at the points. Authors' values (spec §2): max_offset 0, max_scale 1 m,
+    max_offset > 0 the means start at the points. Authors' values (ref §11): max_offset 0, max_scale 1 m,
     pred_opacities False.
 
     Args:

@@ -14,7 +14,7 @@ class LocalFeatureAggregation(nn.Module):
     The Linear is affine, so Linear([f_j, p_j − p_i]) = g_j − W_p p_i + b with g_j = W_f f_j + W_p p_j:
     every point is projected once, g is reduced over the neighbour pairs, then W_p p_i and b are applied
     per centre. Exact for the mean and for the max (the per-centre term is constant within a
-    neighbourhood). Memory is O(pairs), never N × N. No activation, as in the authors' block (spec §2).
+    neighbourhood). Memory is O(pairs), never N × N. No activation, as in the authors' block (ref §9).
 
     Args:
         in_channels: C, feature channels per point (the raw features, xyz included).

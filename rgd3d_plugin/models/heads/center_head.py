@@ -90,12 +90,12 @@ class CenterHead(BaseModule):
         missing = [k for k in REGRESSION_HEADS if k not in common_heads]
         if missing:
             raise ValueError(f"common_heads must define {list(REGRESSION_HEADS)}; missing {missing}")
-        for name, spec in common_heads.items():
+        for name, branch in common_heads.items():
             if name not in _HEAD_CHANNELS:
                 raise ValueError(f"common_heads: unknown branch {name!r}; CenterHead regresses "
                                  f"{list(_HEAD_CHANNELS)}")
-            if spec[0] != _HEAD_CHANNELS[name]:
-                raise ValueError(f"common_heads[{name!r}] must have {_HEAD_CHANNELS[name]} channels, got {spec[0]}")
+            if branch[0] != _HEAD_CHANNELS[name]:
+                raise ValueError(f"common_heads[{name!r}] must have {_HEAD_CHANNELS[name]} channels, got {branch[0]}")
         if bbox_coder is None:
             raise ValueError("bbox_coder is required (e.g. dict(type='CenterPointBBoxCoder', ...))")
         self.with_velocity = VELOCITY_HEAD in common_heads

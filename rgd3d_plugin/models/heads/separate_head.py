@@ -46,11 +46,11 @@ class SeparateHead(BaseModule):
             raise ValueError(f"num_cls={num_cls} disagrees with heads['heatmap'] = {heads.get('heatmap')}")
         self.init_bias = init_bias
         self.heads = {}
-        for name, spec in heads.items():
+        for name, branch in heads.items():
             if not name.isidentifier() or hasattr(self, name):
                 raise ValueError(f"heads: {name!r} can not name a submodule (an identifier that is no attribute "
                                  f"of the module)")
-            out_channels, num_conv = spec
+            out_channels, num_conv = branch
             if num_conv < 1:
                 raise ValueError(f"heads[{name!r}] needs num_conv >= 1, got {num_conv}")
             layers = []
