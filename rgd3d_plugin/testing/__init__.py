@@ -3,4 +3,5 @@
 - `synthetic_annos.make_synthetic_annos`: random VoD-like KITTI ground truth and detections.
 - `vod_devkit.run_vod_devkit`: runs the View-of-Delft devkit, installed in an environment of its own
   (`tools/setup_devkit_env.sh`), on KITTI folders.
+- `scripts.load_script`: a command-line script of tools/ or dev/ imported as a module.
 """

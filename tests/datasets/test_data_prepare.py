@@ -1,5 +1,4 @@
 """tools/create_data.py on the real sample frames: info contents, the FOV crop, layouts and errors."""
-import importlib.util
 import os
 import pathlib
 
@@ -10,11 +9,10 @@ from mmengine.config import Config
 
 from rgd3d_plugin.datasets.info_builder import create_infos, tj4d_layout, vod_layout
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label, read_points
+from rgd3d_plugin.testing.scripts import load_script
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
-_SPEC = importlib.util.spec_from_file_location("create_data", REPO / "tools" / "create_data.py")
-create_data = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(create_data)
+create_data = load_script(REPO / "tools" / "create_data.py")
 
 
 def _fov_oracle(points, calib, height, width):

@@ -1,19 +1,16 @@
 """tools/make_synthetic.py and the generator's argument checks."""
-import importlib.util
 import pathlib
 
 import pytest
 
 from rgd3d_plugin.datasets.synthetic import generate_dataset, get_profile
+from rgd3d_plugin.testing.scripts import load_script
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 def _make_synthetic():
-    spec = importlib.util.spec_from_file_location("make_synthetic", REPO / "tools" / "make_synthetic.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(REPO / "tools" / "make_synthetic.py")
 
 
 def test_cli_writes_the_layout(tmp_path, capsys):

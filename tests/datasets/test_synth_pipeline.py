@@ -1,6 +1,5 @@
 """Synthetic datasets go through the same preparation (tools/create_data.py) and loading as the real ones."""
 import collections
-import importlib.util
 import pathlib
 
 import numpy as np
@@ -11,6 +10,7 @@ from rgd3d_plugin.datasets.info_builder import create_infos, tj4d_layout, vod_la
 from rgd3d_plugin.datasets.synthetic import frame_rng, generate_dataset, generate_frame, get_profile
 from rgd3d_plugin.datasets.synthetic.calibration import load_calibration
 from rgd3d_plugin.registry import DATASETS
+from rgd3d_plugin.testing.scripts import load_script
 
 from dataset_helpers import ground_truth_as_predictions
 
@@ -20,10 +20,7 @@ FRAMES, SEED = 5, 4
 
 
 def _tool(name):
-    spec = importlib.util.spec_from_file_location(name, REPO / "tools" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(REPO / "tools" / f"{name}.py")
 
 
 @pytest.fixture(scope="module")

@@ -1,19 +1,16 @@
 """dev/synthetic_stats.py reproduces the figures ../shared/data/README.md states for the real frames."""
-import importlib.util
 import pathlib
 
 import numpy as np
 
 from rgd3d_plugin.datasets.kitti_io import read_split
+from rgd3d_plugin.testing.scripts import load_script
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("synthetic_stats", REPO / "dev" / "synthetic_stats.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(REPO / "dev" / "synthetic_stats.py")
 
 
 def test_real_frame_figures_match_the_readme(vod_example, tj4d_sample):

@@ -1,5 +1,4 @@
 """Result folders: round trip, frame selection, errors that name the file, interrupted reruns, the CLI."""
-import importlib.util
 import json
 import os
 import pathlib
@@ -8,16 +7,14 @@ import numpy as np
 import pytest
 
 from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval, write_kitti_result
+from rgd3d_plugin.testing.scripts import load_script
 from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 def _load_tool():
-    spec = importlib.util.spec_from_file_location("eval_kitti_tool", REPO / "tools" / "eval_kitti.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(REPO / "tools" / "eval_kitti.py")
 
 
 @pytest.fixture()

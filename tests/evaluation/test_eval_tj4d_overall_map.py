@@ -6,7 +6,6 @@ its heading (BEV and 3D IoU (l - l/2) / (l + l/2) = 1/3: a hit at the loose 0.25
 0.5). With n <= 41 counting objects every true positive is its own sample of the 41-sum / 40 AP, so
 the AP is n / 40 (in percent: 2.5 n) where the detections hit, and 0 where none does.
 """
-import importlib.util
 import json
 import pathlib
 
@@ -14,6 +13,7 @@ import numpy as np
 import pytest
 
 from rgd3d_plugin.evaluation import TJ4DMetric, evaluate_kitti_folders, kitti_eval, write_kitti_result
+from rgd3d_plugin.testing.scripts import load_script
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 # class: (objects, detection hits at IoU 1 (True) or 1/3 (False), (l, h, w), camera x)
@@ -91,9 +91,7 @@ def test_folder_api_passes_the_rule_through(folders):
 
 
 def test_cli_option_passes_the_rule_through(folders, tmp_path, capsys):
-    spec = importlib.util.spec_from_file_location("eval_kitti_tool", REPO / "tools" / "eval_kitti.py")
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = load_script(REPO / "tools" / "eval_kitti.py")
     out = tmp_path / "ap.json"
     tool.main(["--protocol", "tj4d", *folders, "--tj4d-overall-map", "official", "--json", str(out)])
     _check_overall(json.loads(out.read_text()), OFFICIAL)

@@ -1,7 +1,6 @@
 """Checkpoint conversion: the authors' layout (ref §31) and mmdet3d 1.x's map onto our models strictly, and
 a model written in either layout and converted back predicts exactly as before."""
 import copy
-import importlib.util
 import pathlib
 
 import pytest
@@ -11,6 +10,7 @@ from mmengine.runner import load_checkpoint
 
 from rgd3d_plugin.models.checkpoint_layouts import CheckpointLayoutError, convert_state_dict, extract_state_dict
 from rgd3d_plugin.registry import MODELS
+from rgd3d_plugin.testing.scripts import load_script
 
 from det_helpers import small_config_model
 from mmdet3d_configs import centerpoint_pillar, detector_layout
@@ -116,10 +116,7 @@ def test_mmdet3d_layout_round_trip_predicts_identically():
 
 
 def tool_main():
-    spec = importlib.util.spec_from_file_location("convert_checkpoint", REPO / "tools" / "convert_checkpoint.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.main
+    return load_script(REPO / "tools" / "convert_checkpoint.py").main
 
 
 @pytest.fixture(scope="module")

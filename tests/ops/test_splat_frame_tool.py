@@ -1,14 +1,12 @@
 """dev/splat_frame.py: the picture of a splatted VoD frame (docs/ops.md) and the interim demo."""
-import importlib.util
 import pathlib
 
 import numpy as np
 import pytest
 
-_SPEC = importlib.util.spec_from_file_location(
-    "splat_frame", pathlib.Path(__file__).resolve().parents[2] / "dev" / "splat_frame.py")
-_TOOL = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(_TOOL)
+from rgd3d_plugin.testing.scripts import load_script
+
+_TOOL = load_script(pathlib.Path(__file__).resolve().parents[2] / "dev" / "splat_frame.py")
 VOD_RANGE, load_points, splat_points = _TOOL.VOD_RANGE, _TOOL.load_points, _TOOL.splat_points
 
 

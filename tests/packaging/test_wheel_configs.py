@@ -5,7 +5,6 @@ that borrows this interpreter's site-packages through a .pth file (torch, mmengi
 second time), and from a directory outside the repository builds the model of docs/drop_in.md's `installed`
 snippet and runs one training step.
 """
-import importlib.util
 import json
 import os
 import pathlib
@@ -17,15 +16,15 @@ import zipfile
 
 import pytest
 
+from rgd3d_plugin.testing.scripts import load_script
+
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
 
 
 def _doc_snippets():
-    spec = importlib.util.spec_from_file_location("doc_configs", REPO_ROOT / "tests" / "interop" / "doc_configs.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.config_snippets(REPO_ROOT / "docs" / "drop_in.md")
+    doc_configs = load_script(REPO_ROOT / "tests" / "interop" / "doc_configs.py")
+    return doc_configs.config_snippets(REPO_ROOT / "docs" / "drop_in.md")
 
 
 def _run(cmd, cwd, env=None):

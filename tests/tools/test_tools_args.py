@@ -1,10 +1,10 @@
 """The arguments train and test share (rgd3d_plugin.engine.tool_args) and what each tool makes of them."""
-import importlib.util
 import os
 import pathlib
 
 import pytest
 
+from rgd3d_plugin.testing.scripts import load_script
 from rgd3d_plugin.utils.checkpoint_loading import UNSAFE_ENV
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
@@ -12,10 +12,7 @@ TOY = REPO / "tests" / "tools" / "configs" / "toy_runtime.py"
 
 
 def _tool(name):
-    spec = importlib.util.spec_from_file_location(f"{name}_tool", REPO / "tools" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(REPO / "tools" / f"{name}.py", f"{name}_tool")
 
 
 def test_train_config_from_the_command_line(tmp_path, monkeypatch):

@@ -4,7 +4,6 @@ The competing job is a busy loop in its own session (like another user's job: `n
 across sessions). The demo runs under the project's own thread policy, so the test clears the OpenMP
 variables it may have inherited. About 10 minutes on 2 cores.
 """
-import importlib.util
 import json
 import os
 import pathlib
@@ -13,15 +12,14 @@ import sys
 
 import pytest
 
+from rgd3d_plugin.testing.scripts import load_script
 from rgd3d_plugin.utils.checkpoint_loading import load_from_local_safe
 from rgd3d_plugin.utils.threads import THREADS_ENV
 
 pytestmark = pytest.mark.slow
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
-_SPEC = importlib.util.spec_from_file_location("demo_tool", REPO / "tools" / "demo.py")
-demo = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(demo)
+demo = load_script(REPO / "tools" / "demo.py", "demo_tool")
 
 
 def test_demo_reaches_the_target_with_half_the_budget_on_a_busy_machine(tmp_path):
