@@ -17,8 +17,8 @@ class _RunAfterLoader:
         self._loader = loader
         self._callback = callback
 
-    def create_module(self, spec):
-        return self._loader.create_module(spec)
+    def create_module(self, module_spec):
+        return self._loader.create_module(module_spec)
 
     def exec_module(self, module) -> None:
         self._loader.exec_module(module)
@@ -39,10 +39,10 @@ class _AfterImportFinder:
         if fullname != self.name:
             return None
         sys.meta_path.remove(self)
-        spec = importlib.util.find_spec(fullname)
-        if spec is not None and spec.loader is not None:
-            spec.loader = _RunAfterLoader(spec.loader, self._callback)
-        return spec
+        module_spec = importlib.util.find_spec(fullname)
+        if module_spec is not None and module_spec.loader is not None:
+            module_spec.loader = _RunAfterLoader(module_spec.loader, self._callback)
+        return module_spec
 
 
 def call_after_import(name: str, callback: Callable) -> None:
