@@ -1,13 +1,10 @@
 """Fixtures of the inference API tests: a small seeded detector and a log-record catcher."""
 import logging
-import pathlib
 
 import pytest
 import torch
+from apis_helpers import DEMO_CONFIG
 from mmengine.logging import MMLogger
-
-REPO = pathlib.Path(__file__).resolve().parents[2]
-DEMO_CONFIG = REPO / "configs" / "demo" / "rgd3d_demo.py"
 
 
 @pytest.fixture(scope="module")

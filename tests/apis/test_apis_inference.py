@@ -13,7 +13,7 @@ from rgd3d_plugin.datasets.info_builder import create_infos, vod_layout
 from rgd3d_plugin.deploy import precision
 from rgd3d_plugin.deploy.precision import model_precision
 
-from conftest import DEMO_CONFIG
+from apis_helpers import DEMO_CONFIG
 
 VOD_FIELDS = ("x", "y", "z", "RCS", "v_r", "v_r_compensated", "time")
 

@@ -15,7 +15,7 @@ from rgd3d_plugin.apis import RadarDet3DInferencer, inference_detector
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label
 from rgd3d_plugin.registry import INFERENCERS
 
-from conftest import DEMO_CONFIG, REPO
+from apis_helpers import DEMO_CONFIG, REPO
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from conftest import DEMO_CONFIG, run_tool
+from deploy_helpers import DEMO_CONFIG, run_tool
 
 CLASSES = ("Car", "Pedestrian", "Cyclist")
 

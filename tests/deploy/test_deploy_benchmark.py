@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from conftest import DEMO_CONFIG, run_tool
+from deploy_helpers import DEMO_CONFIG, run_tool
 
 
 @pytest.mark.slow

@@ -1,5 +1,5 @@
 """examples/cpp_inference built with CMake against the torch wheel's libtorch: its boxes equal the Python
-runner's, and eager's within the parity tolerances (1e-4 m, 1e-4 rad, 1e-5), for the RGD3D and the
+runner's and eager's within the parity tolerances (1e-4 m, 1e-4 rad, 1e-5), for the RGD3D and the
 CenterPoint-Pillar packages."""
 import importlib.util
 import shutil
@@ -11,7 +11,7 @@ import torch
 
 from rgd3d_plugin.deploy import load
 
-from conftest import REPO, assert_parity, canonical, eager, raw_frame, real_frames, synthetic_frames
+from deploy_helpers import DEMO_CONFIG, REPO, assert_parity, eager, raw_frame, real_frames, synthetic_frames
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(shutil.which("cmake") is None or shutil.which("c++") is None,
@@ -48,15 +48,15 @@ def _check(detect, package, model, frames):
     runner = load(str(package))
     for frame in frames:
         got = run_detect(detect, package, frame)
-        python = canonical(*runner(raw_frame(frame)))
-        assert all(np.array_equal(g, p) for g, p in zip(canonical(*got), python)), frame.name
-        assert_parity(got, eager(model, raw_frame(frame)), frame.name)
+        # Within the parity tolerances, not bit for bit: a C++ process with two threads can split the
+        # inductor kernels' reductions differently from this one.
+        assert_parity(got, runner(raw_frame(frame)), f"{frame.name} (C++ vs the Python runner)")
+        assert_parity(got, eager(model, raw_frame(frame)), f"{frame.name} (C++ vs eager)")
 
 
 def test_cpp_example_on_the_demo_package(detect, demo_package, demo_checkpoint, demo_dir, shared_data):
     from rgd3d_plugin.apis import init_detector
 
-    from conftest import DEMO_CONFIG
 
     model = init_detector(str(DEMO_CONFIG), str(demo_checkpoint))
     _check(detect, demo_package[0], model, real_frames(shared_data) + synthetic_frames(demo_dir, 3))

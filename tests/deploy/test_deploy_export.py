@@ -10,7 +10,7 @@ from rgd3d_plugin.deploy.graph import DetectorGraph
 from rgd3d_plugin.deploy.precision import to_bf16_convolutions
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
 
-from conftest import REPO, assert_parity
+from deploy_helpers import REPO, assert_parity
 
 CONFIGS = ["configs/rgd3d/rgd3d_vod.py", "configs/rgd3d/rgd3d_tj4d.py",
            "configs/centerpoint_pillar/centerpoint_pillar_vod.py",

@@ -11,8 +11,8 @@ import torch
 
 from rgd3d_plugin.deploy import load
 
-from conftest import (DEMO_CONFIG, REPO, assert_parity, canonical, eager, raw_frame, real_frames, run_tool,
-                      synthetic_frames)
+from deploy_helpers import (DEMO_CONFIG, REPO, assert_parity, canonical, eager, raw_frame, real_frames, run_tool,
+                            same_threads_env, synthetic_frames)
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +116,7 @@ print(json.dumps(dict(boxes=boxes.tolist(), scores=scores.tolist(), labels=label
 @pytest.mark.slow
 def test_the_package_runs_where_mmengine_cannot_be_imported(demo_package, shared_data):
     path = real_frames(shared_data)[1]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    env = same_threads_env(PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run([sys.executable, "-c", _NO_MMENGINE, str(demo_package[0]), str(path)], env=env,
                           capture_output=True, text=True, timeout=300, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -8,7 +8,7 @@ import torch
 from rgd3d_plugin.deploy import precision
 from rgd3d_plugin.deploy.precision import conv_parts, model_precision, resolve_precision, to_bf16_convolutions
 
-from conftest import DEMO_CONFIG, PILLAR_CONFIG
+from deploy_helpers import DEMO_CONFIG, PILLAR_CONFIG
 
 
 @pytest.fixture(scope="module", params=[DEMO_CONFIG, PILLAR_CONFIG], ids=["rgd3d", "pillar"])

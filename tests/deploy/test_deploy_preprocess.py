@@ -8,7 +8,7 @@ from mmengine.config import Config
 from rgd3d_plugin.apis.pipeline import FramePipeline, config_test_pipeline
 from rgd3d_plugin.deploy.preprocess import PointPreprocess, remove_duplicate_points
 
-from conftest import REPO
+from deploy_helpers import REPO
 
 CONFIGS = ["configs/demo/rgd3d_demo.py", "configs/demo/pillar_demo.py", "configs/rgd3d/rgd3d_vod.py",
            "configs/rgd3d/rgd3d_tj4d.py", "configs/centerpoint_pillar/centerpoint_pillar_vod.py",
