@@ -1,12 +1,13 @@
 """Convert the authors' or an mmdet3d 1.x CenterPoint-Pillar checkpoint into this plugin's model (ref §31).
 
     python tools/convert_checkpoint.py --from authors|mmdet3d CONFIG INPUT OUTPUT [--overwrite]
-                                       [--cfg-options k=v ...]
+                                       [--cfg-options k=v ...] [--allow-unsafe-checkpoints]
 
 CONFIG is the plugin config of the model the checkpoint holds (configs/rgd3d/rgd3d_vod.py for the authors'
 View-of-Delft checkpoint; for an mmdet3d checkpoint, its own config with the types prefixed `rgd3d_plugin.`
 and `type='rgd3d_plugin.RadarGaussianDet3D'`). INPUT is a raw state dict or an mmengine / mmcv checkpoint
-(its `state_dict`), loaded with `torch.load(weights_only=True)`. Every tensor must find its place, every
+(its `state_dict`), loaded safely: `torch.load(weights_only=True)` with the allow-list of what mmengine
+and numpy put into checkpoints (docs/reliability.md, "Security"). Every tensor must find its place, every
 weight of the model must be filled and every shape must match, or the first problem is named and nothing is
 written. OUTPUT is an mmengine checkpoint (`state_dict` and `meta`), e.g. for
 `python tools/test.py CONFIG OUTPUT`.
@@ -15,7 +16,6 @@ import argparse
 import os
 import os.path as osp
 import pickle
-import re
 import tempfile
 
 import torch
@@ -24,7 +24,9 @@ from mmengine.logging import print_log
 
 from rgd3d_plugin.models.checkpoint_layouts import (LAYOUTS, CheckpointLayoutError, convert_state_dict,
                                                     extract_state_dict)
+from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
 from rgd3d_plugin.registry import MODELS
+from rgd3d_plugin.utils.checkpoint_loading import load_from_local_safe
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -37,23 +39,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--overwrite", action="store_true", help="replace OUTPUT if it exists")
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
                         help="override config entries, e.g. model.pts_voxel_encoder.in_channels=7")
+    add_unsafe_checkpoint_argument(parser)
     return parser.parse_args(argv)
-
-
-def load_checkpoint_file(path: str) -> dict:
-    """The checkpoint at `path`, unpickled with weights_only=True (tensors and plain containers only)."""
-    if not osp.isfile(path):
-        raise FileNotFoundError(f"checkpoint {path} does not exist")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as err:
-        refused = re.search(r"Unsupported global: GLOBAL (\S+)", str(err))
-        if refused is None:
-            raise RuntimeError(f"{path} is not a readable torch checkpoint") from err
-        raise pickle.UnpicklingError(f"{path} holds a {refused.group(1)}, which weights_only loading refuses; "
-                                     f"save the checkpoint's state_dict alone") from err
-    except (RuntimeError, EOFError, OSError) as err:
-        raise RuntimeError(f"{path} is not a readable torch checkpoint: {err}") from err
 
 
 def convert(layout: str, config: str, input_path: str, output_path: str, overwrite: bool = False,
@@ -67,7 +54,7 @@ def convert(layout: str, config: str, input_path: str, output_path: str, overwri
     if cfg_options:
         cfg.merge_from_dict(cfg_options)
     model = MODELS.build(cfg.model)
-    state = convert_state_dict(extract_state_dict(load_checkpoint_file(input_path)), layout, model.state_dict())
+    state = convert_state_dict(extract_state_dict(load_from_local_safe(input_path, map_location="cpu")), layout, model.state_dict())
     model.load_state_dict(state, strict=True)
     out_dir = osp.dirname(osp.abspath(output_path))
     os.makedirs(out_dir, exist_ok=True)
@@ -85,6 +72,7 @@ def convert(layout: str, config: str, input_path: str, output_path: str, overwri
 
 def main(argv=None) -> None:
     args = parse_args(argv)
+    apply_unsafe_checkpoint_argument(args)
     try:
         convert(args.layout, args.config, args.input, args.output, args.overwrite, args.cfg_options)
     except (CheckpointLayoutError, FileNotFoundError, FileExistsError, pickle.UnpicklingError, RuntimeError,

@@ -31,6 +31,10 @@ class UnsafeCheckpointError(pickle.UnpicklingError):
     """A checkpoint whose pickle names something outside the allow-list (it was not loaded)."""
 
 
+# torch's weights-only unpickler on bytes that are not a pickle stream (e.g. a text file named .pth).
+_NOT_A_PICKLE = re.compile(r"Unsupported operand")
+
+
 def _numpy_multiarray():
     try:
         from numpy._core import multiarray  # numpy 2 (and the forward-compatible names of numpy 1.26)
@@ -138,6 +142,8 @@ def load_from_local_safe(filename: str, map_location=None, *, allow_unsafe=None)
         with _allowed_during_load():
             return torch.load(filename, map_location=map_location, weights_only=True)
     except pickle.UnpicklingError as err:
+        if _NOT_A_PICKLE.search(str(err)):  # bytes that are no pickle at all: unreadable, not unsafe
+            raise RuntimeError(f"checkpoint {filename} is not a readable torch checkpoint: {err}") from err
         refused = err
     except (RuntimeError, EOFError, OSError) as err:
         raise RuntimeError(f"checkpoint {filename} is not a readable torch checkpoint: {err}") from err

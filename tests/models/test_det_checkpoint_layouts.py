@@ -3,9 +3,11 @@ a model written in either layout and converted back predicts exactly as before."
 import copy
 import pathlib
 
+import numpy as np
 import pytest
 import torch
 from mmengine.config import Config
+from mmengine.logging import HistoryBuffer
 from mmengine.runner import load_checkpoint
 
 from rgd3d_plugin.models.checkpoint_layouts import CheckpointLayoutError, convert_state_dict, extract_state_dict
@@ -175,16 +177,31 @@ def test_tool_writes_a_strictly_loadable_mmengine_checkpoint(tmp_path, demo_stat
         "rgd3d_vod.pth"]
 
 
+def test_tool_reads_a_runner_checkpoint_with_its_message_hub(tmp_path, demo_state):
+    """mmengine Runners save HistoryBuffers of numpy scalars; the converter's safe loader accepts them."""
+    history = HistoryBuffer()
+    history.update(np.float64(0.25))
+    source = tmp_path / "epoch_24.pth"
+    torch.save(dict(meta=dict(epoch=24), state_dict=in_authors_layout(demo_state),
+                    message_hub=dict(log_scalars={"train/loss": history})), source)
+    out = tmp_path / "converted.pth"
+    tool_main()(["--from", "authors", str(CONFIGS / "demo/rgd3d_demo.py"), str(source), str(out)])
+    converted = torch.load(out, weights_only=True)["state_dict"]
+    assert all(torch.equal(converted[k], v) for k, v in demo_state.items())
+
+
 def test_tool_refuses_pickled_objects_and_broken_files(tmp_path):
     main = tool_main()
     config = str(CONFIGS / "demo/rgd3d_demo.py")
     unsafe = tmp_path / "unsafe.pth"
     torch.save(dict(state_dict={}, meta=dict(hook=pathlib.PurePosixPath("x"))), unsafe)
-    with pytest.raises(SystemExit, match="holds a pathlib.PurePosixPath, which weights_only loading refuses"):
+    with pytest.raises(SystemExit, match=r"unsafe.pth is not a plain checkpoint: its pickle needs "
+                                         r"`pathlib.PurePosixPath`.*--allow-unsafe-checkpoints"):
         main(["--from", "authors", config, str(unsafe), str(tmp_path / "out.pth")])
+    assert not (tmp_path / "out.pth").exists()
     broken = tmp_path / "broken.pth"
     broken.write_bytes(b"not a checkpoint")
     with pytest.raises(SystemExit, match="is not a readable torch checkpoint"):
         main(["--from", "authors", config, str(broken), str(tmp_path / "out.pth")])
-    with pytest.raises(SystemExit, match="does not exist"):
+    with pytest.raises(SystemExit, match="missing.pth can not be found"):
         main(["--from", "authors", config, str(tmp_path / "missing.pth"), str(tmp_path / "out.pth")])

@@ -261,6 +261,10 @@ def test_missing_and_truncated_files_are_named(tmp_path):
     path.write_bytes(path.read_bytes()[:40])
     with pytest.raises(RuntimeError, match="cut.pth is not a readable torch checkpoint"):
         load_from_local_safe(str(path))
+    text = tmp_path / "notes.pth"  # no pickle at all: unreadable, not reported as unsafe
+    text.write_bytes(b"not a checkpoint")
+    with pytest.raises(RuntimeError, match="notes.pth is not a readable torch checkpoint"):
+        load_from_local_safe(str(text))
 
 
 def test_torch_only_checkpoints_need_no_allow_list(tmp_path):
