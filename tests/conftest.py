@@ -1,5 +1,8 @@
 """Shared test fixtures and markers."""
+import os
 import pathlib
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -8,6 +11,7 @@ from rgd3d_plugin.utils.shared_data import SHARED_DATA_ENV, shared_data_dir
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHARED_DATA = shared_data_dir(REPO_ROOT)
+DEMO_DIR_ENV = "RGD3D_DEMO_DIR"
 
 
 def pytest_collection_modifyitems(config, items):
@@ -40,3 +44,18 @@ def tj4d_sample(shared_data) -> pathlib.Path:
     if not path.is_dir():
         pytest.skip(f"TJ4D sample frames not found at {path}")
     return path
+
+
+@pytest.fixture(scope="session")
+def demo_dir(tmp_path_factory) -> pathlib.Path:
+    """$RGD3D_DEMO_DIR (the work dir of a finished `python tools/demo.py --quick`, as CI sets it), else a quick
+    demo run once per session (minutes on 2 cores)."""
+    given = os.environ.get(DEMO_DIR_ENV)
+    if given and (pathlib.Path(given) / "metrics.json").is_file():
+        return pathlib.Path(given)
+    work_dir = tmp_path_factory.mktemp("demo")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo.py"), "--quick", "--work-dir",
+                           str(work_dir)], env=env, capture_output=True, text=True, timeout=1200, cwd=REPO_ROOT)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return work_dir

@@ -1,22 +1,10 @@
 """Fixtures of the deployment tests: the quick demo's checkpoint, exported packages (one export each per
 session: AOTInductor compiles for minutes on 2 cores). The helpers are in deploy_helpers.py."""
-import os
 import pathlib
 
 import pytest
 import torch
 from deploy_helpers import DEMO_CONFIG, PILLAR_CONFIG, run_tool
-
-
-@pytest.fixture(scope="session")
-def demo_dir(tmp_path_factory):
-    """RGD3D_DEMO_DIR (a finished `python tools/demo.py --quick`, as CI sets it), else a fresh quick demo."""
-    given = os.environ.get("RGD3D_DEMO_DIR")
-    if given and (pathlib.Path(given) / "metrics.json").is_file():
-        return pathlib.Path(given)
-    work_dir = tmp_path_factory.mktemp("demo")
-    run_tool("demo.py", "--quick", "--work-dir", work_dir, timeout=1200)
-    return work_dir
 
 
 @pytest.fixture(scope="session")

@@ -9,22 +9,14 @@ import os
 import pytest
 import torch
 
+from rgd3d_plugin.testing.no_skip import pytest_runtest_makereport  # noqa: F401 (a pytest hook)
+
 # mmdet3d's KITTI metric computes rotated IoUs with numba.cuda kernels; without a GPU numba's simulator runs
 # them on the CPU. Read when numba.cuda is first imported, so it is set before any test imports mmdet3d.
 if not torch.cuda.is_available():
     os.environ.setdefault("NUMBA_ENABLE_CUDASIM", "1")
 
 SETUP_HINT = ("run `bash tools/setup_mmdet3d_env.sh`, then `.mmdet3d-venv/bin/python -m pytest tests/interop`")
-
-
-@pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_makereport(item, call):
-    """With RGD3D_NO_SKIP=1, a skipped test is reported as failed (CI runs the suite with none skipped)."""
-    outcome = yield
-    report = outcome.get_result()
-    if os.environ.get("RGD3D_NO_SKIP") == "1" and report.skipped and not hasattr(report, "wasxfail"):
-        report.outcome = "failed"
-        report.longrepr = f"skipped, but RGD3D_NO_SKIP=1 forbids skips: {report.longrepr}"
 
 
 @pytest.fixture(scope="session")

@@ -2,16 +2,4 @@
 
 With RGD3D_NO_SKIP=1 (CI) a skipped test is reported as failed, as in tests/interop.
 """
-import os
-
-import pytest
-
-
-@pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_makereport(item, call):
-    """With RGD3D_NO_SKIP=1, a skipped test is reported as failed."""
-    outcome = yield
-    report = outcome.get_result()
-    if os.environ.get("RGD3D_NO_SKIP") == "1" and report.skipped and not hasattr(report, "wasxfail"):
-        report.outcome = "failed"
-        report.longrepr = f"skipped, but RGD3D_NO_SKIP=1 forbids skips: {report.longrepr}"
+from rgd3d_plugin.testing.no_skip import pytest_runtest_makereport  # noqa: F401 (a pytest hook)

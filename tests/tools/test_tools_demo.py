@@ -1,6 +1,6 @@
 """The quick demo end to end, then tools/test.py, tools/benchmark.py and tools/visualize.py on its checkpoint.
 
-The demo runs once per session (about two minutes on 2 cores); set RGD3D_DEMO_DIR to the work dir of a
+The demo runs once per session (tests/conftest.py's `demo_dir`); set RGD3D_DEMO_DIR to the work dir of a
 finished `python tools/demo.py --quick` run (CI does) to reuse it instead.
 """
 import json
@@ -36,16 +36,6 @@ def _tool(name, *args, timeout=300):
 def green_pixels(png):
     rgb = mpimg.imread(png)[..., :3]
     return int(np.all(np.abs(rgb - np.array(to_rgb(GT_COLOR))) < 0.08, axis=-1).sum())
-
-
-@pytest.fixture(scope="module")
-def demo_dir(tmp_path_factory):
-    given = os.environ.get("RGD3D_DEMO_DIR")
-    if given and (pathlib.Path(given) / "metrics.json").is_file():
-        return pathlib.Path(given)
-    work_dir = tmp_path_factory.mktemp("demo")
-    _tool("demo.py", "--quick", "--work-dir", work_dir, timeout=600)
-    return work_dir
 
 
 def _opts(demo_dir):

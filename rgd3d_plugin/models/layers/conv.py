@@ -12,14 +12,15 @@ NO_BIAS_CONV_CFG = MappingProxyType(dict(type="Conv2d", bias=False))
 NO_BIAS_UPSAMPLE_CFG = MappingProxyType(dict(type="deconv", bias=False))
 
 
-def _layer_cfg(cfg: Optional[Mapping], default_type: str, types: tuple, name: str) -> dict:
+def _layer_cfg(cfg: Optional[Mapping], default_type: str, types: tuple, name: str, key: str = "bias") -> dict:
+    """`cfg` without its checked 'type': only `key` may remain (mmcv's layer configs accept more; we refuse)."""
     cfg = dict(type=default_type) if cfg is None else dict(cfg)
     layer_type = cfg.pop("type", None)
     if layer_type not in types:
         raise ValueError(f"{name} type must be one of {types}, got {layer_type!r}")
-    unknown = sorted(set(cfg) - {"bias"})
+    unknown = sorted(set(cfg) - {key})
     if unknown:
-        raise ValueError(f"{name} has unknown keys {unknown}; only 'type' and 'bias' are accepted")
+        raise ValueError(f"{name} has unknown keys {unknown}; only 'type' and '{key}' are accepted")
     return cfg
 
 
@@ -62,11 +63,5 @@ def build_activation_layer(act_cfg: Optional[Mapping], inplace: bool = True) -> 
     """nn.ReLU from `dict(type='ReLU', inplace=...)`, or nn.Identity for None."""
     if act_cfg is None:
         return nn.Identity()
-    cfg = dict(act_cfg)
-    act_type = cfg.pop("type", None)
-    if act_type not in ACTIVATION_TYPES:
-        raise ValueError(f"act_cfg type must be one of {ACTIVATION_TYPES}, got {act_type!r}")
-    unknown = sorted(set(cfg) - {"inplace"})
-    if unknown:
-        raise ValueError(f"act_cfg has unknown keys {unknown}; only 'type' and 'inplace' are accepted")
+    cfg = _layer_cfg(act_cfg, "ReLU", ACTIVATION_TYPES, "act_cfg", key="inplace")
     return nn.ReLU(inplace=cfg.get("inplace", inplace))
