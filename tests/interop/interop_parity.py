@@ -40,13 +40,19 @@ def _tied_values(*scores: torch.Tensor) -> set:
     return tied
 
 
+# Yaw is atan2 of the head's two rot outputs. With untrained weights these are small, and atan2 magnifies their
+# fp32 rounding (seen: 1e-4 rad on an AMD EPYC); the rot maps themselves are compared within 1e-5 by the
+# module parity tests.
+YAW_ATOL = 1e-3
+
+
 def assert_same_detections(theirs, ours, box_columns: int) -> int:
     """Same boxes, scores and labels apart from exactly tied scores (whose order, and hence which box a
     top-K or NMS keeps, is implementation-defined). Returns the number of boxes compared.
 
     Args:
         theirs, ours: InstanceData with bboxes_3d, scores_3d, labels_3d of one frame.
-        box_columns: columns compared (7, or 9 with velocity); yaw (column 6) modulo 2 pi.
+        box_columns: columns compared (7, or 9 with velocity); yaw (column 6) modulo 2 pi, within YAW_ATOL.
     """
     tb, ob = box_tensor(theirs.bboxes_3d), box_tensor(ours.bboxes_3d)
     assert ob.shape[1] >= box_columns, f"our boxes have {ob.shape[1]} columns, expected {box_columns}"
@@ -60,7 +66,9 @@ def assert_same_detections(theirs, ours, box_columns: int) -> int:
     assert [r[0] for r in rows_t] == [r[0] for r in rows_o], "labels differ"
     for (_, st, bt), (_, so, bo) in zip(rows_t, rows_o):
         assert math.isclose(st, so, rel_tol=1e-5, abs_tol=1e-6), (st, so)
-        diff = bt - bo
-        diff[6] = math.remainder(float(diff[6]), 2 * math.pi)
-        assert diff.abs().max() <= 1e-5 * max(1.0, float(bt.abs().max())), (bt, bo)
+        diff = (bt - bo).abs()
+        yaw_diff = abs(math.remainder(float(bt[6] - bo[6]), 2 * math.pi))
+        diff[6] = 0.0
+        assert diff.max() <= 1e-5 * max(1.0, float(bt.abs().max())), (bt, bo)
+        assert yaw_diff <= YAW_ATOL, (bt, bo, yaw_diff)
     return len(rows_t)
