@@ -22,9 +22,9 @@ import torch
 from mmengine.config import Config, DictAction
 from mmengine.logging import print_log
 
+from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
 from rgd3d_plugin.models.checkpoint_layouts import (LAYOUTS, CheckpointLayoutError, convert_state_dict,
                                                     extract_state_dict)
-from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
 from rgd3d_plugin.registry import MODELS
 from rgd3d_plugin.utils.checkpoint_loading import load_from_local_safe
 

@@ -31,8 +31,8 @@ class UnsafeCheckpointError(pickle.UnpicklingError):
     """A checkpoint whose pickle names something outside the allow-list (it was not loaded)."""
 
 
-# torch's weights-only unpickler on bytes that are not a pickle stream (e.g. a text file named .pth).
-_NOT_A_PICKLE = re.compile(r"Unsupported operand")
+# What torch's weights-only unpickler says of bytes that are no pickle stream (e.g. a text file named .pth).
+_NOT_A_PICKLE = "Unsupported operand"
 
 
 def _numpy_multiarray():
@@ -142,7 +142,7 @@ def load_from_local_safe(filename: str, map_location=None, *, allow_unsafe=None)
         with _allowed_during_load():
             return torch.load(filename, map_location=map_location, weights_only=True)
     except pickle.UnpicklingError as err:
-        if _NOT_A_PICKLE.search(str(err)):  # bytes that are no pickle at all: unreadable, not unsafe
+        if _NOT_A_PICKLE in str(err):  # bytes that are no pickle at all: unreadable, not unsafe
             raise RuntimeError(f"checkpoint {filename} is not a readable torch checkpoint: {err}") from err
         refused = err
     except (RuntimeError, EOFError, OSError) as err:
