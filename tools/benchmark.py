@@ -2,8 +2,8 @@
 
     python tools/benchmark.py CONFIG [CHECKPOINT] [--samples 100] [--warmup 5] [--device cpu|cuda]
                               [--compare CONFIG2 [--compare-checkpoint CKPT2]] [--compile] [--json]
-                              [--precision fp32|bf16] [--exported PACKAGE.pt2] [--cfg-options k=v ...]
-                              [--allow-unsafe-checkpoints]
+                              [--precision fp32|bf16] [--exported PACKAGE.pt2] [--conv-profile]
+                              [--cfg-options k=v ...] [--allow-unsafe-checkpoints]
 
 Times `model.test_step(frame)` (host-to-device copy, voxelisation for pillar models, encoder, splat or
 scatter, backbone, neck, head, decoding and circle NMS) between device synchronisations, after warm-up,
@@ -15,7 +15,10 @@ models frame by frame so both meet the same machine load (fps_ratio = fps of CON
 the same run. `--exported PACKAGE` (tools/export.py) times, interleaved on the same frames, eager fp32, eager
 at --precision, the package (on the frames' raw point files: it runs the test pipeline itself) and, with
 --compile, torch.compile of the package's function (raw points -> boxes, at --precision): `modes` in the
-output, with each mode's speed-up over eager fp32. `--json` prints one JSON object as the last line.
+output, with each mode's speed-up over eager fp32. `--conv-profile` adds to every mode the convolutions'
+FLOPs per frame, the time spent inside them and the rate they run at (over --stage-samples frames; this
+machine's convolution throughput bounds every mode of a convolution-bound model). `--json` prints one JSON
+object as the last line.
 """
 import argparse
 import json
@@ -32,6 +35,7 @@ from rgd3d_plugin.deploy import load
 from rgd3d_plugin.deploy.graph import DetectorGraph
 from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
+from rgd3d_plugin.engine.conv_profile import convolution_rates
 from rgd3d_plugin.engine.inference import build_test_dataset
 from rgd3d_plugin.engine.timing import STAGES, StageTimer, synchronize, time_calls, time_interleaved
 from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
@@ -53,6 +57,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--precision", choices=PRECISIONS, default="fp32",
                         help="bf16: the convolutions in bf16 (fp32 where the device lacks it); fp32 timed too")
     parser.add_argument("--exported", metavar="PACKAGE", help="a package of tools/export.py, timed in the same run")
+    parser.add_argument("--conv-profile", action="store_true",
+                        help="also profile each mode's convolutions (FLOPs per frame, time in them, GFLOP/s)")
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
                         help="override entries of both configs, e.g. test_dataloader.dataset.data_root=DIR")
     add_unsafe_checkpoint_argument(parser)
@@ -93,7 +99,7 @@ def benchmark(runs, args: argparse.Namespace) -> list:
             result["compile"] = compile_gain(model, frames, device, args.warmup)
         results.append(result)
     model, frames, dataset = loaded[0]
-    if model_precision(model) == "bf16" or args.exported:
+    if model_precision(model) == "bf16" or args.exported or args.conv_profile:
         results[0]["modes"] = deployment_modes(args, model, frames, dataset, device)
     return results
 
@@ -108,7 +114,8 @@ def deployment_modes(args: argparse.Namespace, model, frames: list, dataset, dev
 
     Returns:
         {mode: dict(ms_per_frame, speedup_vs_eager_fp32, speedup_vs_eager_same_precision)} (plus
-        `first_call_s` for torch.compile); mode names end with their precision.
+        `first_call_s` for torch.compile, and with --conv-profile the `convolution_rates` entries); mode
+        names end with their precision.
     """
     reference = model
     if model_precision(model) != "fp32":
@@ -142,6 +149,10 @@ def deployment_modes(args: argparse.Namespace, model, frames: list, dataset, dev
             modes[name]["speedup_vs_eager_same_precision"] = ms[same] / v
     if first_call_s is not None:
         modes[f"torch.compile {model_precision(model)}"]["first_call_s"] = first_call_s
+    if args.conv_profile:
+        profiled = {name: (fn, xs[: args.stage_samples]) for name, (fn, xs) in calls.items()}
+        for name, rates in convolution_rates(profiled, (reference.test_step, frames[0])).items():
+            modes[name].update(rates)
     return modes
 
 
@@ -183,6 +194,9 @@ def report(result: dict) -> str:
         same = f", x{same:.2f} vs eager {name.split()[-1]}" if show_same else ""
         lines.append(f"  {name:<22} {mode['ms_per_frame']:9.2f} ms per frame  "
                      f"x{mode['speedup_vs_eager_fp32']:.2f} vs eager fp32{same}{first}")
+        if "conv_ms" in mode:
+            lines.append(f"  {'':<22} convolutions {mode['conv_ms']:.1f} ms ({mode['conv_share']:.0%} of the frame): "
+                         f"{mode['conv_gflop']:.1f} GFLOP at {mode['conv_gflops_per_s']:.0f} GFLOP/s")
     return "\n".join(lines)
 
 

@@ -16,6 +16,7 @@ from torch import nn
 from .graph import DetectorGraph
 from .precision import model_precision
 from .preprocess import PointPreprocess
+from .rewrite import rewrite_for_export
 
 FORMAT_VERSION = "1"
 PREPROCESS_MODEL = "preprocess"  # the names of the two models inside the package
@@ -81,8 +82,9 @@ def export_detector(detector: nn.Module, preprocess: PointPreprocess, package_pa
     """Exports `detector` (eval mode, on its device) as an AOTInductor package of two models.
 
     `PREPROCESS_MODEL`: raw points [N >= 1, load_dim] -> the points the detector sees [M, C] (M may be 0);
-    `DETECTOR_MODEL`: those points [M >= 1, C] -> (boxes [K, 7], scores [K], labels [K]). The runner skips
-    the second for an empty frame.
+    `DETECTOR_MODEL`: those points [M >= 1, C] -> (boxes [K, 7], scores [K], labels [K]), traced from
+    `rewrite_for_export(detector)` (the same function, laid out for the compiled convolutions). The runner
+    skips the second for an empty frame.
 
     Args:
         detector: the trained detector (see `DetectorGraph`), in fp32 or after `to_bf16_convolutions` (the
@@ -109,7 +111,7 @@ def export_detector(detector: nn.Module, preprocess: PointPreprocess, package_pa
     if frame.shape[0] < 2:
         raise ValueError(f"the example frame keeps {frame.shape[0]} points after the preprocessing "
                          f"({preprocess.describe()}); tracing needs at least 2")
-    graph = DetectorGraph(detector.eval()).eval()
+    graph = DetectorGraph(rewrite_for_export(detector)).eval()
     metadata = package_metadata(preprocess, class_names, model_precision(detector), feature_names, extra_metadata)
     files = {PREPROCESS_MODEL: _compile(export_program(preprocess, example), {}),
              DETECTOR_MODEL: _compile(export_program(graph, frame), {"aot_inductor.metadata": metadata})}

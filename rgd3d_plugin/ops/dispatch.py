@@ -61,11 +61,15 @@ def _compiled_fields() -> dict:
 
 
 @functools.lru_cache(maxsize=None)
-def _missing_backend(device_type: str, op_name: str) -> Optional[str]:
-    """Why `op_name` has no compiled backend for `device_type`, or None when it has one (cached per pair)."""
+def _missing_backend(device_type: str, op_name: str, library_op: Optional[str] = None) -> Optional[str]:
+    """Why `op_name` has no compiled backend for `device_type`, or None when it has one (cached per pair).
+    `library_op`: the op's name in the library, checked to exist (a build older than the op lacks it)."""
     loaded, error = load_library()
     if not loaded:
         return f"{op_name}: the compiled library rgd3d_plugin._C is not available ({error}). {_BUILD_HINT}"
+    if library_op is not None and not has_op(library_op):
+        return (f"{op_name}: rgd3d_plugin._C has no such op (it was built from older sources): rebuild it. "
+                f"{_BUILD_HINT}")
     if device_type not in ("cpu", "cuda"):
         return f"{op_name}: no compiled backend for device type '{device_type}'; use backend='torch'."
     if _compiled_fields().get(device_type) != "1":
@@ -73,9 +77,20 @@ def _missing_backend(device_type: str, op_name: str) -> Optional[str]:
     return None
 
 
-def require_backend(device_type: str, op_name: str) -> None:
+@functools.lru_cache(maxsize=None)
+def has_op(op_name: str) -> bool:
+    """Whether the loaded library defines `rgd3d_plugin::<op_name>` (a stale build may lack a newer op)."""
+    return load_library()[0] and hasattr(torch.ops.rgd3d_plugin, op_name)
+
+
+def has_backend(device_type: str, op_name: str, library_op: Optional[str] = None) -> bool:
+    """Whether `op_name` has a compiled backend for `device_type` in the loaded library."""
+    return _missing_backend(device_type, op_name, library_op) is None
+
+
+def require_backend(device_type: str, op_name: str, library_op: Optional[str] = None) -> None:
     """Raises a RuntimeError naming the op, the backend and how to build it, if that backend is not compiled."""
-    problem = _missing_backend(device_type, op_name)
+    problem = _missing_backend(device_type, op_name, library_op)
     if problem is not None:
         raise RuntimeError(problem)
 

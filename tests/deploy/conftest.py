@@ -1,5 +1,5 @@
 """Fixtures of the deployment tests: the quick demo's checkpoint, exported packages (one export each per
-session: AOTInductor compiles for minutes on 2 cores). The helpers are in deploy_helpers.py."""
+session: AOTInductor compiles for about a minute on 2 cores). The helpers are in deploy_helpers.py."""
 import pathlib
 
 import pytest
@@ -22,15 +22,23 @@ def demo_package(demo_checkpoint, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def pillar_model_and_package(tmp_path_factory):
-    """configs/demo/pillar_demo.py with seeded random weights (the demo trains only RGD3D), exported."""
+    """configs/demo/pillar_demo.py with seeded random weights (the demo trains only RGD3D), exported; with the
+    export's rewrites applied to the returned model (`rewrite_for_export`).
+
+    Random weights give near-constant heatmaps: every score lies within 2e-4 of the 0.1 threshold, with
+    groups of 30 exactly equal ones, so the greedy NMS's choice among them follows the last bit of rounding.
+    The boxes are compared with the same function as the package computes, then; that the rewrites keep the
+    head's maps is tested on their own (test_deploy_rewrite.py), and the trained demo package is compared
+    with the original model."""
     from rgd3d_plugin.apis import init_detector
     from rgd3d_plugin.apis.pipeline import config_test_pipeline
     from rgd3d_plugin.deploy.export import export_detector
     from rgd3d_plugin.deploy.preprocess import PointPreprocess
+    from rgd3d_plugin.deploy.rewrite import rewrite_for_export
 
     torch.manual_seed(0)
     model = init_detector(str(PILLAR_CONFIG))
     path = tmp_path_factory.mktemp("export") / "pillar_demo.pt2"
     export_detector(model, PointPreprocess.from_pipeline(config_test_pipeline(model.cfg)), str(path),
                     model.dataset_meta["classes"])
-    return model, path
+    return rewrite_for_export(model), path

@@ -55,12 +55,36 @@ def canonical(boxes, scores, labels):
     return boxes[order], scores[order], labels[order]
 
 
+def matched(got, want):
+    """`got` and `want` predictions paired box by box: within each label, every box of `got` with the box of
+    `want` nearest in BEV centre, which must be mutual. Kept boxes of one label are at least the NMS radius
+    apart, so a pairing within the tolerances is unique, and near-equal scores may come in any order (as
+    they do between kernels that round differently).
+
+    Returns:
+        (boxes, scores, labels) of got and of want, as numpy, in the same pair order.
+    """
+    (b, s, lab), (wb, ws, wl) = canonical(*got), canonical(*want)
+    assert len(b) == len(wb), f"{len(b)} boxes vs {len(wb)}"
+    assert np.array_equal(np.sort(lab), np.sort(wl)), "labels differ"
+    pairs = []
+    for label in np.unique(lab):
+        mine, theirs = np.nonzero(lab == label)[0], np.nonzero(wl == label)[0]
+        dist = np.linalg.norm(b[mine, None, :2] - wb[None, theirs, :2], axis=-1)
+        nearest, back = dist.argmin(axis=1), dist.argmin(axis=0)
+        assert np.array_equal(back[nearest], np.arange(len(mine))), f"label {label}: no one-to-one pairing"
+        pairs += [(i, theirs[j]) for i, j in zip(mine, nearest)]
+    i, j = (np.array([p[k] for p in pairs], dtype=np.int64) for k in (0, 1))
+    return (b[i], s[i], lab[i]), (wb[j], ws[j], wl[j])
+
+
 def assert_parity(got, want, where):
     """The parity tolerances: the same boxes, centres and sizes within 1e-4 m, yaw within 1e-4 rad, scores
-    within 1e-5, the same labels."""
-    (b, s, lab), (wb, ws, wl) = canonical(*got), canonical(*want)
-    assert len(b) == len(wb), f"{where}: {len(b)} boxes vs {len(wb)}"
-    assert np.array_equal(lab, wl), where
+    within 1e-5, the same labels (boxes paired by `matched`)."""
+    try:
+        (b, s, lab), (wb, ws, wl) = matched(got, want)
+    except AssertionError as err:
+        raise AssertionError(f"{where}: {err}") from None
     np.testing.assert_allclose(b[:, :6], wb[:, :6], rtol=0, atol=1e-4, err_msg=where)
     yaw = (b[:, 6] - wb[:, 6] + np.pi) % (2 * np.pi) - np.pi
     assert np.abs(yaw).max(initial=0) <= 1e-4, where

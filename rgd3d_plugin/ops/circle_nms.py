@@ -1,0 +1,92 @@
+"""`circle_nms`: greedy suppression of score-sorted candidates by squared BEV centre distance (mmdet3d's).
+
+The compiled op (csrc/ops/circle_nms.cpp, CPU and CUDA backends) scans each row's candidates once. It exists
+for export: the vectorised reference `circle_nms_ref` runs up to post_max_size rounds of small tensor ops,
+which torch.export unrolls into one enormous graph (83 rounds per task in the paper's configs) that takes
+AOTInductor minutes to compile; the op is one node. Both give the same mask bit for bit.
+"""
+import torch
+
+from . import dispatch
+from .greedy_nms_ref import circle_nms_ref
+
+_OP_NAME = "circle_nms"
+
+
+def _fake(centers, valid, dist_thresh, post_max_size):
+    """Fake kernel: the compiled kernels' shape and dtype checks; the mask has valid's shape."""
+    torch._check(centers.dim() == 3, lambda: f"{_OP_NAME}: centers must have shape [B, K, 2], got {centers.shape}")
+    torch._check(centers.shape[2] == 2, lambda: f"{_OP_NAME}: centers must have shape [B, K, 2], got {centers.shape}")
+    torch._check(centers.dtype in (torch.float32, torch.float64),
+                 lambda: f"{_OP_NAME}: centers must be float32 or float64, got {centers.dtype}")
+    torch._check(valid.dim() == 2, lambda: f"{_OP_NAME}: valid must have shape [B, K], got {valid.shape}")
+    torch._check(valid.shape[0] == centers.shape[0] and valid.shape[1] == centers.shape[1],
+                 lambda: f"{_OP_NAME}: valid must have shape [B, K] = {list(centers.shape[:2])}, got {valid.shape}")
+    torch._check(valid.dtype == torch.bool, lambda: f"{_OP_NAME}: valid must be bool, got {valid.dtype}")
+    return torch.empty_like(valid)
+
+
+def _check_inputs(centers, valid, dist_thresh, post_max_size) -> None:
+    if not isinstance(centers, torch.Tensor) or not isinstance(valid, torch.Tensor):
+        raise TypeError(f"{_OP_NAME}: centers and valid must be Tensors, got {type(centers).__name__} and "
+                        f"{type(valid).__name__}")
+    if centers.dim() != 3 or centers.shape[-1] != 2:
+        raise ValueError(f"{_OP_NAME}: centers must have shape [B, K, 2], got {list(centers.shape)}")
+    if centers.dtype not in (torch.float32, torch.float64):
+        raise TypeError(f"{_OP_NAME}: centers must be float32 or float64, got {centers.dtype}")
+    if valid.shape != centers.shape[:2]:
+        raise ValueError(f"{_OP_NAME}: valid must have shape [B, K] = {list(centers.shape[:2])}, "
+                         f"got {list(valid.shape)}")
+    if valid.dtype != torch.bool:
+        raise TypeError(f"{_OP_NAME}: valid must be bool, got {valid.dtype}")
+    if valid.device != centers.device:
+        raise ValueError(f"{_OP_NAME}: valid is on {valid.device} but centers is on {centers.device}")
+    if dispatch.tracing():  # the scalars were checked eagerly, and may be symbolic now
+        return
+    if isinstance(dist_thresh, bool) or not isinstance(dist_thresh, (int, float)):
+        raise TypeError(f"{_OP_NAME}: dist_thresh must be a number, got {dist_thresh!r}")
+    if isinstance(post_max_size, bool) or not isinstance(post_max_size, int) or post_max_size < 0:
+        raise ValueError(f"{_OP_NAME}: post_max_size must be an int >= 0, got {post_max_size!r}")
+
+
+def circle_nms(centers: torch.Tensor, valid: torch.Tensor, dist_thresh: float, post_max_size: int, *,
+               backend: str = "auto") -> torch.Tensor:
+    """Greedy circle NMS: candidate j is suppressed when some kept candidate i < j has |c_i - c_j|^2 <= dist_thresh.
+
+    The threshold is a squared distance, compared in the centres' dtype; a NaN centre suppresses nothing.
+
+    Args:
+        centers: [B, K, 2] BEV centres, each row sorted by descending score.
+        valid: [B, K] bool candidates taking part (the others neither suppress nor are kept).
+        dist_thresh: squared-distance threshold in m^2.
+        post_max_size: at most this many kept per row (the best ones).
+        backend: 'auto' (the compiled backend of the device when it is built, else the reference), 'cpu',
+            'cuda' or 'torch' (`circle_nms_ref`).
+
+    Returns:
+        [B, K] bool mask of the kept candidates.
+
+    Raises:
+        TypeError / ValueError: naming the argument that has the wrong type, shape, device or value.
+        RuntimeError: when the compiled backend asked for by name is not built.
+    """
+    _check_inputs(centers, valid, dist_thresh, post_max_size)
+    chosen = dispatch.resolve_backend(_OP_NAME, backend, centers.device)
+    if backend == "auto" and chosen != "torch" and not dispatch.tracing() and not dispatch.has_backend(
+            chosen, _OP_NAME, _OP_NAME):
+        chosen = "torch"  # the same answer, only slower (and unrolled under torch.export)
+    if chosen == "torch":
+        return circle_nms_ref(centers, valid, dist_thresh, post_max_size)
+    if not dispatch.tracing():
+        dispatch.require_backend(chosen, _OP_NAME, _OP_NAME)
+    return torch.ops.rgd3d_plugin.circle_nms(centers.detach(), valid, float(dist_thresh), int(post_max_size))
+
+
+def _register() -> None:
+    """Fake kernel of the compiled op; a no-op when the library is not built or predates the op."""
+    if not dispatch.has_op(_OP_NAME):
+        return
+    torch.library.register_fake("rgd3d_plugin::circle_nms")(_fake)
+
+
+_register()
