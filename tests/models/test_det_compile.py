@@ -19,14 +19,14 @@ def _frame(n, seed):
 
 
 @pytest.mark.slow
-def test_tensor_forward_compiles_as_one_graph_with_dynamic_point_counts(monkeypatch):
+def test_tensor_forward_compiles_as_one_graph_with_dynamic_point_counts():
     model = small_config_model(CONFIGS / "_base_" / "models" / "rgd3d_vod.py", PC_RANGE, [0.16, 0.16, 5],
                                [64, 64, 1]).eval()
-    # radius_neighbors' pair count depends on the data: dynamo must trace it, not break on it.
-    monkeypatch.setattr(torch._dynamo.config, "capture_dynamic_output_shape_ops", True)
+    # radius_neighbors' pair count depends on the data: dynamo must trace it, not break on it. (config.patch,
+    # not monkeypatch: monkeypatch's undo deletes the key, which hides it from torch.export for the session.)
     torch._dynamo.reset()
     compiled = torch.compile(lambda x: model(x, mode="tensor"), fullgraph=True, dynamic=True)
-    with torch.no_grad():
+    with torch.no_grad(), torch._dynamo.config.patch(capture_dynamic_output_shape_ops=True):
         for n, seed in ((150, 0), (230, 1)):
             inputs = dict(points=[_frame(n, seed), _frame(n // 2, seed + 10)])
             got, want = compiled(inputs), model(inputs, mode="tensor")
