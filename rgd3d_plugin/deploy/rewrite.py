@@ -79,8 +79,7 @@ class ProjectedConv2d(nn.Module):
         w1 = proj.weight.detach().double()[:, :, 0, 0]  # [K, C]
         w3 = conv.weight.detach().double()  # [O, K, 3, 3]
         dtype = conv.weight.dtype
-        self.register_buffer("weight", torch.einsum("okyx,kc->ocyx", w3, w1).to(dtype).contiguous(
-            memory_format=torch.channels_last))
+        self.register_buffer("weight", torch.einsum("okyx,kc->ocyx", w3, w1).to(dtype))
         b1 = proj.bias.detach().double() if proj.bias is not None else torch.zeros_like(w1[:, 0])
         self.register_buffer("bias_kernel", torch.einsum("okyx,k->oyx", w3, b1).unsqueeze(1).to(dtype))
         self.register_buffer("bias", conv.bias.detach().clone() if conv.bias is not None else None)
@@ -91,53 +90,53 @@ class ProjectedConv2d(nn.Module):
         return F.conv2d(x, self.weight, self.bias, padding=1) + F.conv2d(ones, self.bias_kernel, padding=1)
 
 
+def _is_same_size_3x3(module: nn.Module) -> bool:
+    """Exactly an nn.Conv2d with a 3x3 kernel, stride 1, zero padding 1, dilation 1 and groups 1."""
+    return (type(module) is nn.Conv2d and module.kernel_size == (3, 3) and module.stride == (1, 1)
+            and module.padding == (1, 1) and module.dilation == (1, 1) and module.groups == 1
+            and module.padding_mode == "zeros")
+
+
 def is_foldable(proj: nn.Module, conv: nn.Module) -> bool:
     """Whether `ProjectedConv2d` computes conv(proj(x))."""
     return (type(proj) is nn.Conv2d and proj.kernel_size == (1, 1) and proj.stride == (1, 1)
-            and proj.padding == (0, 0) and proj.groups == 1 and type(conv) is nn.Conv2d
-            and conv.kernel_size == (3, 3) and conv.stride == (1, 1) and conv.padding == (1, 1)
-            and conv.dilation == (1, 1) and conv.groups == 1 and conv.padding_mode == "zeros"
+            and proj.padding == (0, 0) and proj.groups == 1 and _is_same_size_3x3(conv)
             and conv.in_channels == proj.out_channels)
 
 
-def _fold_projection(detector: nn.Module) -> bool:
+def _fold_projection(detector: nn.Module) -> None:
     """Folds `pts_bev_proj` into the head's shared convolution where both have the shapes it needs."""
     proj, head = getattr(detector, "pts_bev_proj", None), detector.pts_bbox_head
     conv = getattr(getattr(head, "shared_conv", None), "conv", None)
     if proj is None or conv is None or not is_foldable(proj, conv):
-        return False
+        return
     head.shared_conv.conv = ProjectedConv2d(proj, conv)
     head.in_channels = proj.in_channels  # the head now takes the neck's map
     detector.pts_bev_proj = None
-    return True
 
 
 def is_tap_convertible(module: nn.Module) -> bool:
-    """Whether `module` is a convolution that `TapConv2d` computes (exactly nn.Conv2d, zero padding)."""
-    return (type(module) is nn.Conv2d and module.kernel_size == (3, 3) and module.stride == (1, 1)
-            and module.padding == (1, 1) and module.dilation == (1, 1) and module.groups == 1
-            and module.padding_mode == "zeros" and module.out_channels <= TAP_MAX_OUT_CHANNELS)
+    """Whether `module` is a convolution that `TapConv2d` computes."""
+    return _is_same_size_3x3(module) and module.out_channels <= TAP_MAX_OUT_CHANNELS
 
 
-def _replace_tap_convolutions(module: nn.Module) -> int:
-    count = 0
+def _replace_tap_convolutions(module: nn.Module) -> None:
     for name, child in module.named_children():
         if is_tap_convertible(child):
             setattr(module, name, TapConv2d(child))
-            count += 1
         else:
-            count += _replace_tap_convolutions(child)
-    return count
+            _replace_tap_convolutions(child)
 
 
 def rewrite_for_export(detector: nn.Module) -> nn.Module:
     """A copy of `detector` (eval mode) with channels_last convolution weights and, in fp32, the BEV projection
     folded into the head and `TapConv2d` for the narrow 3x3 convolutions of its convolutional parts."""
     rewritten = copy.deepcopy(detector).eval()
-    for part in conv_parts(rewritten):
-        part.to(memory_format=torch.channels_last)
-    if model_precision(rewritten) == "fp32":
+    fp32 = model_precision(rewritten) == "fp32"
+    if fp32:
         _fold_projection(rewritten)
-        for part in conv_parts(rewritten):
+    for part in conv_parts(rewritten):
+        part.to(memory_format=torch.channels_last)  # the folded weights too
+        if fp32:
             _replace_tap_convolutions(part)
     return rewritten

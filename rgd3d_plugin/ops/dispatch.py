@@ -62,7 +62,7 @@ def _compiled_fields() -> dict:
 
 @functools.lru_cache(maxsize=None)
 def _missing_backend(device_type: str, op_name: str, library_op: Optional[str] = None) -> Optional[str]:
-    """Why `op_name` has no compiled backend for `device_type`, or None when it has one (cached per pair).
+    """Why `op_name` has no compiled backend for `device_type`, or None when it has one (cached per call).
     `library_op`: the op's name in the library, checked to exist (a build older than the op lacks it)."""
     loaded, error = load_library()
     if not loaded:
