@@ -78,11 +78,13 @@ def _cmdclass():
 
 
 # ---- Packaged configs: configs/ ships as rgd3d_plugin/.mim/configs, where mmengine resolves a config base
-# written `rgd3d_plugin::rgd3d/rgd3d_vod.py` (the layout mmdet3d uses for `mmdet3d::`). mmengine also reads
-# `.mim/model-index.yml` first; an empty index sends every lookup to `.mim/configs/<path>`.
+# written `rgd3d_plugin::rgd3d/rgd3d_vod.py` (the layout mmdet3d uses for `mmdet3d::`; how mmengine finds the
+# folder: rgd3d_plugin/config_provider.py). mmengine also reads `.mim/model-index.yml` first; an empty index
+# sends every lookup to `.mim/configs/<path>`.
 class BuildPyWithConfigs(build_py):
-    """build_py that also copies the repository's configs/ into the built package (not in editable mode:
-    an editable install uses the repository's configs by path)."""
+    """build_py that also copies the repository's configs/ into the built package (not in editable mode: there
+    the package is the repository's folder, whose .mim/configs is a link to configs/ and .mim/model-index.yml
+    the same empty index)."""
 
     def run(self) -> None:
         super().run()

@@ -1,14 +1,12 @@
-"""What the dev benchmarks share: the splat benchmark frames, their Gaussians, timing, the machine's name.
+"""What the dev benchmarks share: the splat benchmark frames, their Gaussians, the machine's name.
 
 Imported by the scripts beside it (`python dev/<script>.py` puts dev/ on the path). Needs only torch, so
-the GPU check runs where mmengine is missing. The product's timing of whole detectors is
-`rgd3d_plugin.engine.timing` (tools/benchmark.py).
+the GPU check runs where mmengine is missing. How they time (`fastest`, `median_cuda_seconds`) is
+`rgd3d_plugin.profiling.timing`, which tools/benchmark.py uses too.
 """
 import os
 import platform
-import statistics
-import time
-from typing import Callable, List, Sequence, Tuple
+from typing import List, Sequence, Tuple
 
 import torch
 
@@ -38,46 +36,6 @@ def make_gaussians(bev_range, per_frame: int, batch_size: int, channels: int = C
                torch.randn(n, 4, generator=gen), 0.2 + 0.8 * torch.rand(n, generator=gen),
                torch.randn(n, channels, generator=gen), torch.arange(batch_size).repeat_interleave(per_frame)]
     return [t.to(device) for t in tensors]
-
-
-def _synchronize(device) -> None:
-    if torch.device(device).type == "cuda":
-        torch.cuda.synchronize(device)
-
-
-def fastest(fn: Callable[[], object], reps: int, device="cpu", warmup: bool = True) -> float:
-    """The best wall time of `fn()` over `reps` calls, in seconds, each bracketed by device synchronisations.
-
-    On a shared machine the fastest call is the least disturbed one. `warmup` makes one untimed call first.
-    """
-    if reps < 1:
-        raise ValueError(f"reps must be >= 1, got {reps}")
-    if warmup:
-        fn()
-        _synchronize(device)
-    times = []
-    for _ in range(reps):
-        _synchronize(device)
-        start = time.perf_counter()
-        fn()
-        _synchronize(device)
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
-def median_cuda_seconds(fn: Callable[[], object], reps: int = 20) -> float:
-    """The median of CUDA-event timings of `fn()` over `reps` calls after one warm-up call, in seconds."""
-    fn()
-    torch.cuda.synchronize()
-    times = []
-    for _ in range(reps):
-        start, end = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
-        start.record()
-        fn()
-        end.record()
-        end.synchronize()
-        times.append(start.elapsed_time(end) / 1e3)
-    return statistics.median(times)
 
 
 def machine() -> str:

@@ -26,31 +26,38 @@ import sys
 
 import numpy as np
 import torch
-from benchlib import fastest
+from mmengine.config import Config
 
 from rgd3d_plugin.models.encoders import PillarFeatureNet, PointGaussianEncoder
 from rgd3d_plugin.models.scatters import GaussianSplatScatter, PointPillarsScatter
 from rgd3d_plugin.models.voxelization import Voxelization
-from rgd3d_plugin.utils.shared_data import shared_data_dir
+from rgd3d_plugin.profiling.timing import fastest
+from rgd3d_plugin.runtime.shared_data import shared_data_dir
+from rgd3d_plugin.structures.points import in_range_mask, normalise_columns
 
 DEV = pathlib.Path(__file__).resolve().parent
-DATASETS = {  # name: (sub-folder glob, dims, (mean, std) of ref §3, range, (H, W), pillar z size)
-    "VoD": ("vod_example/radar/training/velodyne", 7, ([0, 0, 0, -12.339, -2.818, 0.037, 0],
-                                                      [1, 1, 1, 13.240, 1.926, 1.929, 1]),
-            [0.0, -25.6, -3.0, 51.2, 25.6, 2.0], (320, 320), 5.0),
-    "TJ4D": ("tj4d_sample/training/velodyne", 8, ([0, 0, 0, -6.569, 86.196, 10.526, -1.093, -0.347],
-                                                 [1, 1, 1, 1.496, 70.192, 3.643, 20.438, 3.902]),
-             [0.0, -39.68, -4.0, 69.12, 39.68, 2.0], (496, 432), 6.0),
+CONFIGS = DEV.parent / "configs"
+# name: (sub-folder of the frames, the dataset config (its point columns, normalisation and range), (H, W),
+# pillar z size)
+DATASETS = {
+    "VoD": ("vod_example/radar/training/velodyne", "_base_/datasets/vod.py", (320, 320), 5.0),
+    "TJ4D": ("tj4d_sample/training/velodyne", "_base_/datasets/tj4d.py", (496, 432), 6.0),
 }
 RADIUS_SIZES = (2_000, 20_000, 100_000)
 NXN_LIMIT_BYTES = 4 << 30  # the N x N approach is run only where its matrices fit in this much memory
 
 
+def dataset_facts(config: str):
+    """(dims, (norm_mean, norm_std), point_cloud_range) of a dataset config, as its pipelines use them."""
+    cfg = Config.fromfile(str(CONFIGS / config))
+    load_points = cfg.load_points
+    norm = (np.float32(load_points.norm_mean), np.float32(load_points.norm_std))
+    return int(load_points.load_dim), norm, [float(v) for v in cfg.point_cloud_range]
+
+
 def load(path, dims, norm, pcr):
-    pts = np.fromfile(path, dtype=np.float32).reshape(-1, dims)
-    pts = (pts - np.float32(norm[0])) / np.float32(norm[1])
-    keep = ((pts[:, :3] > np.float32(pcr[:3])) & (pts[:, :3] < np.float32(pcr[3:]))).all(1)
-    return torch.from_numpy(pts[keep].copy())
+    pts = normalise_columns(np.fromfile(path, dtype=np.float32).reshape(-1, dims), range(dims), *norm)
+    return torch.from_numpy(pts[in_range_mask(pts, pcr)].copy())
 
 
 def five_scan(frames, name, gen):
@@ -109,7 +116,8 @@ def stage_times(pge, splat, points, reps):
 def bench_encoders(data, reps):
     rows = []
     gen = torch.Generator().manual_seed(0)
-    for name, (sub, dims, norm, pcr, shape, z_size) in DATASETS.items():
+    for name, (sub, config, shape, z_size) in DATASETS.items():
+        dims, norm, pcr = dataset_facts(config)
         paths = sorted((data / sub).glob("*.bin"))
         if not paths:
             print(f"skipping {name}: no frames under {data / sub}", file=sys.stderr)
@@ -133,7 +141,7 @@ def bench_encoders(data, reps):
 
 _MEASURE = """
 import sys, torch
-from benchlib import fastest
+from rgd3d_plugin.profiling.timing import fastest
 from rgd3d_plugin.ops import radius_neighbors
 n, mode, reps = int(sys.argv[1]), sys.argv[2], int(sys.argv[3])
 torch.set_num_threads({threads})
@@ -167,7 +175,7 @@ def bench_radius(reps):
                 continue
             runs = 1 if mode == "nxn" and n > 5_000 else reps  # seconds per call: one timing is enough
             out = subprocess.run([sys.executable, "-c", script, str(n), mode, str(runs)], capture_output=True,
-                                 text=True, check=True, cwd=DEV)  # benchlib beside it
+                                 text=True, check=True, cwd=DEV)
             seconds, peak_mb = (float(v) for v in out.stdout.split())
             row[f"{mode}_s"], row[f"{mode}_peak_mb"] = seconds, peak_mb
         row["op_s_per_point"] = row["op_s"] / n

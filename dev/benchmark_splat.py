@@ -13,7 +13,8 @@ import argparse
 import json
 
 import torch
-from benchlib import CHANNELS, SPLAT_FRAMES, fastest, make_gaussians
+from benchlib import CHANNELS, SPLAT_FRAMES, make_gaussians
+from rgd3d_plugin.profiling.timing import fastest
 
 from rgd3d_plugin.ops import bev_gaussian_splat
 

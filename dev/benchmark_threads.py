@@ -5,7 +5,7 @@
 Each setting runs in a fresh process (OpenMP reads its variables when torch is imported), on the same
 preloaded batches of the demo's training set. "loaded" starts one busy Python loop in its own session
 (like another user's job) for the duration of the row. The "policy" rows use the project's policy
-(rgd3d_plugin.utils.threads): GOMP_SPINCOUNT=10000 with torch's thread count, and that plus the
+(rgd3d_plugin.runtime.threads): GOMP_SPINCOUNT=10000 with torch's thread count, and that plus the
 thread count that `ThreadCountSearch` chooses step by step (what AdaptiveThreadsHook does in training;
 the median leaves out its warm-up and probe steps). The table of docs/benchmarks.md comes from here.
 """
@@ -38,7 +38,7 @@ def worker(data: str, steps: int, adaptive: bool) -> None:
     from mmengine.optim import build_optim_wrapper
     from mmengine.registry import init_default_scope
 
-    from rgd3d_plugin.engine.thread_tuning import ThreadCountSearch, thread_candidates
+    from rgd3d_plugin.engine.hooks.adaptive_threads_hook import ThreadCountSearch, thread_candidates
     from rgd3d_plugin.registry import DATASETS, MODELS
 
     cfg = Config.fromfile(str(CONFIG))

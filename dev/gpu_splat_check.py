@@ -12,7 +12,8 @@ import json
 import sys
 
 import torch
-from benchlib import CHANNELS, SPLAT_FRAMES, make_gaussians, median_cuda_seconds
+from benchlib import CHANNELS, SPLAT_FRAMES, make_gaussians
+from rgd3d_plugin.profiling.timing import median_cuda_seconds
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info
 

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from rgd3d_plugin.ops import bev_gaussian_splat
-from rgd3d_plugin.utils.shared_data import shared_data_dir
+from rgd3d_plugin.runtime.shared_data import shared_data_dir
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 

@@ -18,9 +18,9 @@ import numpy as np
 
 from rgd3d_plugin.datasets.ground_truth import radar_ground_truth
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label, read_points, read_split
-from rgd3d_plugin.datasets.synthetic import generate_dataset
+from rgd3d_plugin.datasets.synthetic import generate_dataset, get_profile
 from rgd3d_plugin.structures.boxes import points_in_boxes
-from rgd3d_plugin.utils.shared_data import shared_data_dir
+from rgd3d_plugin.runtime.shared_data import shared_data_dir
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
@@ -107,8 +107,10 @@ def main(argv=None) -> int:
         return 2
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
-        generate_dataset("vod", tmp / "vod", args.frames, args.seed, radar_scans=5, shared_data=shared)
-        generate_dataset("tj4d", tmp / "tj4d", args.frames, args.seed, shared_data=shared)
+        generate_dataset("vod", tmp / "vod", args.frames, args.seed, radar_scans=5,
+                         calib_file=shared / get_profile("vod").calib_sample)
+        generate_dataset("tj4d", tmp / "tj4d", args.frames, args.seed,
+                         calib_file=shared / get_profile("tj4d").calib_sample)
         ids_vod = [f"{i:05d}" for i in range(args.frames)]
         ids_tj4d = [f"{i:06d}" for i in range(args.frames)]
         columns = [

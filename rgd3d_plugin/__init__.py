@@ -3,16 +3,17 @@
 Modules register lazily through `rgd3d_plugin.registry` (scope 'rgd3d_plugin'); importing this
 package imports neither torch, mmengine, the models nor the compiled op library. It does one thing:
 once mmengine's checkpoint module is imported (now, or later), mmengine loads local checkpoints with
-`weights_only=True` and the allow-list of `rgd3d_plugin.utils.checkpoint_loading`, so that
+`weights_only=True` and the allow-list of `rgd3d_plugin.runtime.checkpoint_loading`, so that
 `custom_imports=dict(imports=['rgd3d_plugin'])` alone lets any mmengine or mmdet3d Runner resume and
 `load_from` on torch >= 2.6. It also names the package in mmengine's table of packages that provide
 configs (`mmengine.config.utils.MODULE2PACKAGE`, which mmengine checks before it resolves a base written
-`rgd3d_plugin::rgd3d/rgd3d_vod.py`; a non-editable install ships the configs there). Without mmengine
-nothing is installed, and the package still imports.
+`rgd3d_plugin::rgd3d/rgd3d_vod.py`; `rgd3d_plugin.config_provider` makes that work from an editable install
+as from a wheel). Without mmengine nothing is installed, and the package still imports.
 """
 import warnings
 
-from rgd3d_plugin.utils.import_hooks import call_after_import
+from rgd3d_plugin.config_provider import provide_configs
+from rgd3d_plugin.runtime.import_hooks import call_after_import
 
 __version__ = "0.1.0"
 
@@ -20,7 +21,7 @@ __version__ = "0.1.0"
 def _install_safe_checkpoint_loader(_checkpoint_module) -> None:
     # Runs inside mmengine's own import: an error here must not break it, only be reported.
     try:
-        from rgd3d_plugin.utils.checkpoint_loading import install_checkpoint_loader
+        from rgd3d_plugin.runtime.checkpoint_loading import install_checkpoint_loader
 
         install_checkpoint_loader()
     except Exception as err:  # noqa: BLE001
@@ -28,9 +29,5 @@ def _install_safe_checkpoint_loader(_checkpoint_module) -> None:
                       RuntimeWarning, stacklevel=2)
 
 
-def _provide_configs(config_utils) -> None:
-    config_utils.MODULE2PACKAGE.setdefault("rgd3d_plugin", "rgd3d_plugin")
-
-
 call_after_import("mmengine.runner.checkpoint", _install_safe_checkpoint_loader)
-call_after_import("mmengine.config.utils", _provide_configs)
+call_after_import("mmengine.config.utils", provide_configs)

@@ -1,7 +1,9 @@
 """Child registries of every mmengine root registry the Runner builds, in scope 'rgd3d_plugin'.
 
-`locations` lets mmengine import the modules that register into each registry on first lookup,
-so a config with `default_scope='rgd3d_plugin'` needs no explicit import.
+`locations` names, for every registry this plugin registers into, the package whose import registers
+into it: mmengine imports it on the registry's first lookup, so a config with `default_scope='rgd3d_plugin'`
+needs no `custom_imports`. A registry nothing of ours registers into has none; mmengine's fallback for
+it calls `rgd3d_plugin.utils.register_all_modules`.
 """
 from mmengine import registry as root
 from mmengine.registry import Registry
@@ -13,10 +15,10 @@ def _child(name: str, parent: Registry, locations=()) -> Registry:
     return Registry(name, parent=parent, scope=_SCOPE, locations=list(locations))
 
 
-RUNNERS = _child("runner", root.RUNNERS)
+RUNNERS = _child("runner", root.RUNNERS, ["rgd3d_plugin.engine.runner"])
 RUNNER_CONSTRUCTORS = _child("runner constructor", root.RUNNER_CONSTRUCTORS)
 LOOPS = _child("loop", root.LOOPS)
-HOOKS = _child("hook", root.HOOKS, ["rgd3d_plugin.engine"])
+HOOKS = _child("hook", root.HOOKS, ["rgd3d_plugin.engine.hooks"])
 STRATEGIES = _child("strategy", root.STRATEGIES)
 DATASETS = _child("dataset", root.DATASETS, ["rgd3d_plugin.datasets"])
 DATA_SAMPLERS = _child("data sampler", root.DATA_SAMPLERS)
@@ -31,8 +33,8 @@ PARAM_SCHEDULERS = _child("parameter scheduler", root.PARAM_SCHEDULERS)
 METRICS = _child("metric", root.METRICS, ["rgd3d_plugin.evaluation"])
 EVALUATOR = _child("evaluator", root.EVALUATOR)
 TASK_UTILS = _child("task util", root.TASK_UTILS, ["rgd3d_plugin.models"])
-VISUALIZERS = _child("visualizer", root.VISUALIZERS, ["rgd3d_plugin.visualization"])
-VISBACKENDS = _child("vis_backend", root.VISBACKENDS)
+VISUALIZERS = _child("visualizer", root.VISUALIZERS)
+VISBACKENDS = _child("vis_backend", root.VISBACKENDS, ["rgd3d_plugin.visualization.vis_backend"])
 LOG_PROCESSORS = _child("log_processor", root.LOG_PROCESSORS)
 INFERENCERS = _child("inferencer", root.INFERENCERS, ["rgd3d_plugin.apis"])
 FUNCTIONS = _child("function", root.FUNCTIONS)

@@ -1,25 +1,18 @@
-"""Shared test fixtures and markers."""
+"""Shared test fixtures, and the skip policy of the whole suite (no_skip.py: RGD3D_NO_SKIP=1 forbids skips)."""
 import os
 import pathlib
 import subprocess
 import sys
 
 import pytest
-import torch
 
-from rgd3d_plugin.utils.shared_data import SHARED_DATA_ENV, shared_data_dir
+from no_skip import (pytest_configure, pytest_make_collect_report,  # noqa: F401 (pytest hooks)
+                     pytest_runtest_makereport, pytest_runtest_setup)
+from rgd3d_plugin.runtime.shared_data import SHARED_DATA_ENV, shared_data_dir
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHARED_DATA = shared_data_dir(REPO_ROOT)
 DEMO_DIR_ENV = "RGD3D_DEMO_DIR"
-
-
-def pytest_collection_modifyitems(config, items):
-    skip_cuda = pytest.mark.skip(reason="needs a CUDA device and the CUDA build of rgd3d_plugin._C")
-    if not torch.cuda.is_available():
-        for item in items:
-            if "needs_cuda" in item.keywords:
-                item.add_marker(skip_cuda)
 
 
 @pytest.fixture(scope="session")

@@ -54,7 +54,7 @@ def test_import_is_cheap_and_works_without_mmengine():
         "    def find_spec(self, name, path, target=None):\n"
         "        if name.split('.')[0] == 'mmengine': raise ImportError('mmengine blocked for the test')\n"
         "sys.meta_path.insert(0, Block())\n"
-        "import rgd3d_plugin.ops as ops, rgd3d_plugin.utils.threads\n"
+        "import rgd3d_plugin.ops as ops, rgd3d_plugin.runtime.threads\n"
         "assert ops.build_info()['compiled']\n"
         "try:\n"
         "    import mmengine.runner\n"

@@ -29,17 +29,18 @@ from mmengine.config import DictAction
 from mmengine.dataset import pseudo_collate
 
 from rgd3d_plugin.apis import init_detector
-from rgd3d_plugin.apis.pipeline import config_test_pipeline
+from rgd3d_plugin.apis.model_building import build_test_dataset
+from rgd3d_plugin.apis.pipeline import FramePipeline
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
 from rgd3d_plugin.datasets.kitti_io import read_points
 from rgd3d_plugin.deploy import load
 from rgd3d_plugin.deploy.graph import DetectorGraph
 from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
-from rgd3d_plugin.engine.conv_profile import convolution_rates
-from rgd3d_plugin.engine.inference import build_test_dataset
-from rgd3d_plugin.engine.timing import STAGES, StageTimer, synchronize, time_calls, time_interleaved
-from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
-from rgd3d_plugin.utils.threads import apply_thread_policy
+from rgd3d_plugin.profiling.conv_profile import convolution_rates
+from rgd3d_plugin.profiling.timing import STAGES, StageTimer, synchronize, time_calls, time_interleaved
+from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -126,7 +127,8 @@ def deployment_modes(args: argparse.Namespace, model, frames: list, dataset, dev
     first_call_s = None
     if args.exported:
         runner = load(args.exported, device)
-        preprocess = PointPreprocess.from_pipeline(config_test_pipeline(model.cfg)).to(device)
+        transforms = FramePipeline(model.cfg, note_no_calib=False).transforms
+        preprocess = PointPreprocess.from_transforms(transforms).to(device)
         raw = [raw_points(dataset, i, preprocess.load_dim).to(device) for i in range(len(frames))]
         if args.compile:
             # radius_neighbors' pair count is data-dependent: trace through it instead of breaking the graph.
@@ -217,4 +219,4 @@ def main(argv=None) -> dict:
 
 if __name__ == "__main__":
     apply_thread_policy()
-    main()
+    run_tool(main)

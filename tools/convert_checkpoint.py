@@ -16,17 +16,19 @@ import argparse
 import os
 import os.path as osp
 import pickle
-import tempfile
 
 import torch
-from mmengine.config import Config, DictAction
+from mmengine.config import DictAction
 from mmengine.logging import print_log
 
-from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
+from rgd3d_plugin.apis.model_building import load_config
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
 from rgd3d_plugin.models.checkpoint_layouts import (LAYOUTS, CheckpointLayoutError, convert_state_dict,
                                                     extract_state_dict)
 from rgd3d_plugin.registry import MODELS
-from rgd3d_plugin.utils.checkpoint_loading import load_from_local_safe
+from rgd3d_plugin.runtime.atomic_write import atomic_write
+from rgd3d_plugin.runtime.checkpoint_loading import load_from_local_safe
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -50,23 +52,15 @@ def convert(layout: str, config: str, input_path: str, output_path: str, overwri
         raise ValueError("OUTPUT must not be INPUT: the input checkpoint is never overwritten")
     if osp.exists(output_path) and not overwrite:
         raise FileExistsError(f"{output_path} exists; pass --overwrite to replace it")
-    cfg = Config.fromfile(config)
-    if cfg_options:
-        cfg.merge_from_dict(cfg_options)
+    cfg = load_config(config, cfg_options, log_level=None)
     model = MODELS.build(cfg.model)
     state = convert_state_dict(extract_state_dict(load_from_local_safe(input_path, map_location="cpu")), layout, model.state_dict())
     model.load_state_dict(state, strict=True)
     out_dir = osp.dirname(osp.abspath(output_path))
     os.makedirs(out_dir, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out_dir, suffix=".pth.tmp")
-    os.close(fd)
-    try:
-        torch.save(dict(state_dict=state, meta=dict(converted_from=layout, source=osp.basename(input_path),
-                                                    config=osp.basename(config))), tmp)
-        os.replace(tmp, output_path)
-    finally:
-        if osp.exists(tmp):
-            os.remove(tmp)
+    checkpoint = dict(state_dict=state, meta=dict(converted_from=layout, source=osp.basename(input_path),
+                                                  config=osp.basename(config)))
+    atomic_write(output_path, lambda f: torch.save(checkpoint, f))
     print_log(f"converted {input_path} ({layout} layout, {len(state)} tensors) to {output_path}", logger="current")
 
 
@@ -81,4 +75,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_tool(main)

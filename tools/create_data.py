@@ -11,6 +11,7 @@ import argparse
 import os
 import sys
 
+from rgd3d_plugin.cli.errors import run_tool
 from rgd3d_plugin.datasets.info_builder import create_infos, tj4d_layout, vod_layout
 
 
@@ -50,4 +51,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_tool(main)

@@ -14,7 +14,7 @@ Steps, all under the work dir:
    (tools/visualize.py).
 The full run takes at most 15 minutes on 2 CPU cores, idle or shared with another job, and must reach
 Car 3D AP >= 50 (entire area) on the synthetic val set; `--quick` runs the same steps on a smaller budget
-(a couple of minutes, for CI). The steps run under the OpenMP thread policy of rgd3d_plugin.utils.threads.
+(a couple of minutes, for CI). The steps run under the OpenMP thread policy of rgd3d_plugin.runtime.threads.
 """
 import argparse
 import json
@@ -23,8 +23,9 @@ import subprocess
 import sys
 import time
 
-from rgd3d_plugin.utils.shared_data import shared_data_dir
-from rgd3d_plugin.utils.threads import apply_thread_policy
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.runtime.shared_data import shared_data_dir
+from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 REPO = osp.dirname(osp.dirname(osp.abspath(__file__)))
 CONFIG = osp.join(REPO, "configs", "demo", "rgd3d_demo.py")
@@ -114,4 +115,4 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     apply_thread_policy()
-    sys.exit(main())
+    run_tool(main)

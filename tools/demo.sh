@@ -5,7 +5,7 @@ REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck disable=SC1091
 source "$REPO_ROOT/tools/setup_env.sh"
 cd "$REPO_ROOT"
-# The OpenMP thread policy (rgd3d_plugin/utils/threads.py), exported before torch is imported.
-THREAD_POLICY="$(python -m rgd3d_plugin.utils.threads)"
+# The OpenMP thread policy (rgd3d_plugin/runtime/threads.py), exported before torch is imported.
+THREAD_POLICY="$(python -m rgd3d_plugin.runtime.threads)"
 eval "$THREAD_POLICY"
 python tools/demo.py "$@"

@@ -17,8 +17,8 @@ PORT=${PORT:-29500}
 MASTER_ADDR=${MASTER_ADDR:-127.0.0.1}
 REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export PYTHONPATH="$REPO_ROOT${PYTHONPATH:+:$PYTHONPATH}"
-# The OpenMP thread policy (rgd3d_plugin/utils/threads.py), exported before torch is imported.
-THREAD_POLICY="$(python -m rgd3d_plugin.utils.threads)"
+# The OpenMP thread policy (rgd3d_plugin/runtime/threads.py), exported before torch is imported.
+THREAD_POLICY="$(python -m rgd3d_plugin.runtime.threads)"
 eval "$THREAD_POLICY"
 exec python -m torch.distributed.run \
   --nnodes="$NNODES" --node_rank="$NODE_RANK" --master_addr="$MASTER_ADDR" \

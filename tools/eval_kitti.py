@@ -12,8 +12,10 @@ import argparse
 import json
 import os
 
+from rgd3d_plugin.cli.errors import run_tool
 from rgd3d_plugin.evaluation import evaluate_kitti_folders
 from rgd3d_plugin.evaluation.metrics_table import format_metric_tables
+from rgd3d_plugin.runtime.atomic_write import atomic_write
 
 
 def _read_ids(path: str):
@@ -53,12 +55,9 @@ def main(argv=None) -> dict:
                                     args.classes, **options)
     print(format_metric_tables(result, prefix=args.protocol))
     if args.json:
-        tmp = f"{args.json}.tmp{os.getpid()}"
-        with open(tmp, "w") as f:
-            json.dump(result, f, indent=2)
-        os.replace(tmp, args.json)
+        atomic_write(args.json, json.dumps(result, indent=2))
     return result
 
 
 if __name__ == "__main__":
-    main()
+    run_tool(main)

@@ -21,13 +21,14 @@ from mmengine.config import DictAction
 
 from rgd3d_plugin.apis import init_detector
 from rgd3d_plugin.apis.inference import predict_frame
-from rgd3d_plugin.apis.pipeline import FramePipeline, config_test_pipeline
+from rgd3d_plugin.apis.pipeline import FramePipeline
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
 from rgd3d_plugin.deploy import load
 from rgd3d_plugin.deploy.export import example_points, export_detector
 from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
-from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
-from rgd3d_plugin.utils.threads import apply_thread_policy
+from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -78,7 +79,7 @@ def main(argv=None) -> dict:
     args = parse_args(argv)
     model = init_detector(args.config, args.checkpoint, args.device, args.cfg_options, args.precision)
     pipeline = FramePipeline(model.cfg, note_no_calib=False)  # the package does not crop either
-    preprocess = PointPreprocess.from_pipeline(config_test_pipeline(model.cfg))
+    preprocess = PointPreprocess.from_transforms(pipeline.transforms)
     example = torch.from_numpy(pipeline.raw_points(args.example, args.example)) if args.example \
         else example_points(preprocess)
     start = time.perf_counter()
@@ -102,4 +103,4 @@ def main(argv=None) -> dict:
 
 if __name__ == "__main__":
     apply_thread_policy()
-    main()
+    run_tool(main)

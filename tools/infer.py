@@ -17,9 +17,10 @@ import os
 from mmengine.config import DictAction
 
 from rgd3d_plugin.apis import RadarDet3DInferencer
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
 from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
-from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
-from rgd3d_plugin.utils.threads import apply_thread_policy
+from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -68,4 +69,4 @@ def main(argv=None) -> dict:
 
 if __name__ == "__main__":
     apply_thread_policy()
-    main()
+    run_tool(main)

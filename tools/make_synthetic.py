@@ -11,8 +11,9 @@ import pathlib
 import sys
 import time
 
-from rgd3d_plugin.datasets.synthetic import generate_dataset
-from rgd3d_plugin.utils.shared_data import shared_data_dir
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.datasets.synthetic import generate_dataset, get_profile
+from rgd3d_plugin.runtime.shared_data import shared_data_dir
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
@@ -38,8 +39,9 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     start = time.perf_counter()
     try:
+        sample = args.shared_data / get_profile(args.format).calib_sample
         summary = generate_dataset(args.format, args.out, args.frames, args.seed, args.radar_scans,
-                                   args.val_fraction, shared_data=args.shared_data)
+                                   args.val_fraction, calib_file=sample if sample.is_file() else None)
     except (ValueError, TypeError) as e:
         print(f"make_synthetic.py: error: {e}", file=sys.stderr)
         return 2
@@ -51,4 +53,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_tool(main)

@@ -18,8 +18,8 @@ CPUS_PER_TASK=${CPUS_PER_TASK:-5}
 SRUN_ARGS=${SRUN_ARGS:-}
 REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export PYTHONPATH="$REPO_ROOT${PYTHONPATH:+:$PYTHONPATH}"
-# The OpenMP thread policy (rgd3d_plugin/utils/threads.py), exported before torch is imported.
-THREAD_POLICY="$(python -m rgd3d_plugin.utils.threads)"
+# The OpenMP thread policy (rgd3d_plugin/runtime/threads.py), exported before torch is imported.
+THREAD_POLICY="$(python -m rgd3d_plugin.runtime.threads)"
 eval "$THREAD_POLICY"
 if [ "$GPUS" -gt 0 ]; then
   RESOURCES=(--gres="gpu:$GPUS_PER_NODE" --ntasks="$GPUS" --ntasks-per-node="$GPUS_PER_NODE")

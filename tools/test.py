@@ -9,7 +9,6 @@ rank evaluates its share and the metric collects the results on rank 0. The chec
 `weights_only=True` and mmengine's and numpy's types only (docs/reliability.md, "Security").
 """
 import argparse
-import inspect
 import json
 import logging
 import numbers
@@ -20,9 +19,10 @@ from mmengine.config import Config
 from mmengine.dist import is_main_process
 from mmengine.logging import print_log
 
-from rgd3d_plugin.engine.tool_args import add_run_arguments, build_runner, load_run_config, parse_run_arguments
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.cli.tool_args import add_run_arguments, build_runner, load_run_config, parse_run_arguments
 from rgd3d_plugin.evaluation.metrics_table import format_metric_tables
-from rgd3d_plugin.utils.threads import apply_thread_policy
+from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -42,7 +42,7 @@ def route_kitti_results(cfg: Config, result_dir: str) -> None:
 
     evaluator = cfg.get("test_evaluator")
     metric_cls = METRICS.get(evaluator.get("type")) if isinstance(evaluator, dict) else None
-    if metric_cls is None or "result_dir" not in inspect.signature(metric_cls).parameters:
+    if not getattr(metric_cls, "WRITES_KITTI_RESULT_FILES", False):
         print_log(f"--out: test_evaluator {evaluator} writes no KITTI result files (no result_dir); only "
                   "metrics.json is written", logger="current", level=logging.WARNING)
         return
@@ -79,4 +79,4 @@ def main(argv=None) -> dict:
 
 if __name__ == "__main__":
     apply_thread_policy()
-    main()
+    run_tool(main)

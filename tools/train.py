@@ -6,7 +6,7 @@
 
 `--resume` alone continues from the newest complete checkpoint in the work dir; `--resume CKPT` from that
 file. Distributed: tools/dist_train.sh (torchrun) or tools/slurm_train.sh. The OpenMP thread policy of
-rgd3d_plugin.utils.threads applies (docs/benchmarks.md).
+rgd3d_plugin.runtime.threads applies (docs/benchmarks.md).
 """
 import argparse
 import os.path as osp
@@ -14,8 +14,9 @@ import os.path as osp
 import torch
 from mmengine.config import Config
 
-from rgd3d_plugin.engine.tool_args import add_run_arguments, build_runner, load_run_config, parse_run_arguments
-from rgd3d_plugin.utils.threads import apply_thread_policy
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.cli.tool_args import add_run_arguments, build_runner, load_run_config, parse_run_arguments
+from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -62,4 +63,4 @@ def main(argv=None) -> None:
 
 if __name__ == "__main__":
     apply_thread_policy()
-    main()
+    run_tool(main)

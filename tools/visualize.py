@@ -17,10 +17,11 @@ import torch
 from mmengine.config import DictAction
 from mmengine.dataset import pseudo_collate
 
-from rgd3d_plugin.engine.inference import build_detector, build_test_dataset, load_config
-from rgd3d_plugin.engine.prediction_hook import gt_boxes_of
-from rgd3d_plugin.engine.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
-from rgd3d_plugin.utils.threads import apply_thread_policy
+from rgd3d_plugin.apis.model_building import build_detector, build_test_dataset, load_config
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
+from rgd3d_plugin.engine.hooks.prediction_picture_hook import gt_boxes_of
+from rgd3d_plugin.runtime.threads import apply_thread_policy
 from rgd3d_plugin.visualization import save_bev, save_camera_boxes, save_feature_maps
 
 
@@ -120,4 +121,4 @@ def main(argv=None) -> list:
 
 if __name__ == "__main__":
     apply_thread_policy()
-    main()
+    run_tool(main)

@@ -3,7 +3,7 @@
 default_scope = 'rgd3d_plugin'
 # Applies the torch >= 2.6 checkpoint-loading fix and registers the Runner, hooks and vis backends.
 custom_imports = dict(imports=['rgd3d_plugin.engine'], allow_failed_imports=False)
-# Crash-safe checkpoints, robust --resume, CPU (gloo) distributed training; see rgd3d_plugin/engine/runner.py.
+# Crash-safe checkpoints, robust --resume, CPU (gloo) distributed training; see rgd3d_plugin/engine/runner/rgd3d_runner.py.
 runner_type = 'RGD3DRunner'
 
 default_hooks = dict(
@@ -13,6 +13,12 @@ default_hooks = dict(
     checkpoint=dict(type='CheckpointHook', interval=1),
     sampler_seed=dict(type='DistSamplerSeedHook'),
 )
+
+# Every hook of a run is named here or in the config (RGD3DRunner adds none). EpochSeedHook makes epoch e's
+# random state a function of (seed, e), so --resume repeats an uninterrupted run; AdaptiveThreadsHook picks the
+# fastest thread count of CPU training (idle where the count is fixed, the run deterministic, or CUDA trains).
+# A config that sets custom_hooks replaces this list: keep these two in it.
+custom_hooks = [dict(type='EpochSeedHook'), dict(type='AdaptiveThreadsHook')]
 
 env_cfg = dict(
     cudnn_benchmark=False,

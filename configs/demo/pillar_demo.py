@@ -4,7 +4,7 @@
 # the feature-map comparison (the paper's Fig. 5) and by `tools/benchmark.py --compare`.
 _base_ = ['./rgd3d_demo.py']
 
-point_cloud_range = [0, -25.6, -3, 51.2, 25.6, 2]
+point_cloud_range = _base_.point_cloud_range  # the dataset base's (configs/_base_/datasets/vod.py)
 voxel_size = [0.4, 0.4, 5]
 grid_size = [128, 128, 1]
 feat = 32

@@ -40,8 +40,9 @@ param_scheduler = [
     dict(type='CosineAnnealingLR', T_max=max_epochs, eta_min=lr * 1e-3, by_epoch=True, begin=0, end=max_epochs,
          convert_to_iter_based=True),  # per iteration: TrainTimeBudgetHook fits it to the planned iterations
 ]
-# tools/demo.py sets max_seconds to its training budget.
-custom_hooks = [dict(type='TrainTimeBudgetHook', max_seconds=3600)]
+# tools/demo.py sets max_seconds to its training budget (custom_hooks.0); the other two are the runtime's.
+custom_hooks = [dict(type='TrainTimeBudgetHook', max_seconds=3600), dict(type='EpochSeedHook'),
+                dict(type='AdaptiveThreadsHook')]
 default_hooks = dict(logger=dict(interval=10),
                      checkpoint=dict(type='CheckpointHook', interval=1, max_keep_ckpts=2, save_best=None))
 log_processor = dict(window_size=10)

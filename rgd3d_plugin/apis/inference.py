@@ -1,5 +1,4 @@
 """mmdet3d's inference entry points: `init_detector` and `inference_detector`, for a user's own frames."""
-import copy
 import logging
 import os
 from typing import List, Optional, Sequence, Union
@@ -9,10 +8,9 @@ import torch
 from mmengine.config import Config
 from mmengine.dataset import pseudo_collate
 from mmengine.logging import print_log
-from mmengine.registry import init_default_scope
 
+from rgd3d_plugin.apis.model_building import build_detector, load_config
 from rgd3d_plugin.deploy.precision import check_precision, resolve_precision, to_bf16_convolutions
-from rgd3d_plugin.engine.inference import build_detector, load_config
 
 from .pipeline import Calib, FramePipeline
 
@@ -28,20 +26,6 @@ def class_names(cfg: Config, model: torch.nn.Module) -> List[str]:
     if classes is None:
         raise ValueError(f"{cfg.filename}: no class names (test_dataloader.dataset.metainfo.classes)")
     return list(classes)
-
-
-def _prepare_config(config, cfg_options: Optional[dict]) -> Config:
-    """A config file or Config (copied) with the options merged and its default scope set."""
-    if isinstance(config, (str, os.PathLike)):
-        if not os.path.isfile(config):
-            raise FileNotFoundError(f"config {config} does not exist")
-        return load_config(os.fspath(config), cfg_options)
-    if not isinstance(config, Config):
-        raise TypeError(f"config must be a file path or a Config, got {type(config).__name__}")
-    cfg = copy.deepcopy(config)
-    cfg.merge_from_dict(cfg_options or {})
-    init_default_scope(cfg.get("default_scope", "rgd3d_plugin"))
-    return cfg
 
 
 def init_detector(config: Union[str, os.PathLike, Config], checkpoint: Optional[str] = None,
@@ -62,7 +46,7 @@ def init_detector(config: Union[str, os.PathLike, Config], checkpoint: Optional[
         (`rgd3d_plugin.deploy.precision.model_precision(model)` tells its precision).
     """
     check_precision(precision)
-    cfg = _prepare_config(config, cfg_options)
+    cfg = load_config(config, cfg_options)
     if checkpoint is not None and not os.path.isfile(checkpoint):
         raise FileNotFoundError(f"checkpoint {checkpoint} does not exist")
     device = torch.device(device)
@@ -104,15 +88,18 @@ def inference_detector(model: torch.nn.Module, frames: Union[Frame, Sequence[Fra
             column names, e.g. x y z RCS v_r v_r_compensated time for VoD).
 
     Returns:
-        A `Det3DDataSample` per frame (one, or a list for a list) whose `pred_instances_3d` holds
-        `bboxes_3d` [K, 7] (radar frame, z at the box bottom, yaw in [-pi, pi)), `scores_3d` [K] and
-        `labels_3d` [K] int64; its metainfo holds `sample_idx`, `lidar_path` and, with a calibration,
-        `calib` and `image_shape`.
+        What mmdet3d 1.4's `inference_detector` returns: for one frame `(result, data)`, for a list
+        `(results, datas)`, two lists in the order of `frames`. A result is a `Det3DDataSample` whose
+        `pred_instances_3d` holds `bboxes_3d` [K, 7] (radar frame, z at the box bottom, yaw in [-pi, pi)),
+        `scores_3d` [K] and `labels_3d` [K] int64; its metainfo holds `sample_idx`, `lidar_path` and, with
+        a calibration, `calib` and `image_shape`. A data is the test pipeline's packed frame
+        (`inputs['points']` [M, D] after the pipeline, `data_samples`), what the model was given.
     """
     if not hasattr(model, "cfg"):
         raise ValueError("model has no cfg: build it with rgd3d_plugin.apis.init_detector")
     single = not isinstance(frames, (list, tuple))
     frames = [frames] if single else list(frames)
     pipeline = FramePipeline(model.cfg, calib=calib, image_shape=image_shape, pcd_fields=pcd_fields)
-    results = [predict_frame(model, pipeline(frame)) for frame in frames]
-    return results[0] if single else results
+    datas = [pipeline(frame) for frame in frames]
+    results = [predict_frame(model, data) for data in datas]
+    return (results[0], datas[0]) if single else (results, datas)

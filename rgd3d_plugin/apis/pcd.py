@@ -14,6 +14,8 @@ _NUMPY_TYPES = {("F", 4): "<f4", ("F", 8): "<f8", ("I", 1): "i1", ("I", 2): "<i2
                 ("I", 8): "<i8", ("U", 1): "u1", ("U", 2): "<u2", ("U", 4): "<u4", ("U", 8): "<u8"}
 _HEADER_KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
 _MAX_HEADER_LINES = 64
+# Bytes of one point row: PCL's widest point types (a feature histogram field, COUNT 308) need a few kB.
+_MAX_ROW_BYTES = 1 << 20
 
 
 def _parse_header(path: str, f) -> Dict[str, List[str]]:
@@ -53,9 +55,11 @@ def _row_dtype(path: str, header: Dict[str, List[str]]) -> np.dtype:
     if not len(fields) == len(sizes) == len(types) == len(counts):
         raise ValueError(f"{path}: PCD header FIELDS, SIZE, TYPE and COUNT have different lengths "
                          f"({len(fields)}, {len(sizes)}, {len(types)}, {len(counts)})")
+    if not fields:
+        raise ValueError(f"{path}: PCD header FIELDS names no field")
     if len(set(fields)) != len(fields):
         raise ValueError(f"{path}: PCD header FIELDS names a field twice: {fields}")
-    entries = []
+    entries, row_bytes = [], 0
     for name, size, kind, count in zip(fields, sizes, types, counts):
         if not size.isdigit() or not count.isdigit() or int(count) < 1:
             raise ValueError(f"{path}: field '{name}' has SIZE {size!r} and COUNT {count!r}: "
@@ -63,6 +67,10 @@ def _row_dtype(path: str, header: Dict[str, List[str]]) -> np.dtype:
         numpy_type = _NUMPY_TYPES.get((kind, int(size)))
         if numpy_type is None:
             raise ValueError(f"{path}: field '{name}' has TYPE {kind} with SIZE {size}, which PCD does not define")
+        row_bytes += int(size) * int(count)
+        if row_bytes > _MAX_ROW_BYTES:  # numpy's own limit is a C int; far below it no PCD file is sane
+            raise ValueError(f"{path}: PCD header makes one point {row_bytes} bytes or more (field '{name}' has "
+                             f"COUNT {count}); at most {_MAX_ROW_BYTES} bytes per point are read")
         entries.append((name, numpy_type) if int(count) == 1 else (name, numpy_type, (int(count),)))
     return np.dtype(entries)
 

@@ -3,36 +3,23 @@
 The dataset's first transform, `LoadPointsFromFile`, is replaced by `LoadPointsFromDict`, which takes the raw
 columns already read (any accepted file format, or an array) and applies the same non-finite drop,
 normalisation and column selection; the other transforms (range filter, duplicate merging, packing) are the
-config's own. With a calibration, the points outside the camera's field of view are dropped first, as
-`tools/create_data.py` does for the training data (ref §2).
+config's own. With a calibration, `CameraFOVFilter` first drops the points outside the camera's field of view,
+as `tools/create_data.py` does for the training data (ref §2).
 """
 import logging
 import os
-from typing import Dict, Optional, Sequence, Union
+from typing import Dict, List, Optional, Sequence, Union
 
 import numpy as np
 from mmengine.config import Config
 from mmengine.logging import print_log
 
-from rgd3d_plugin.datasets.info_builder import DEFAULT_IMAGE_SHAPE, camera_fov_mask
 from rgd3d_plugin.datasets.kitti_io import read_calib
-from rgd3d_plugin.datasets.transforms import LoadPointsFromFile
-from rgd3d_plugin.registry import TRANSFORMS
+from rgd3d_plugin.registry import TRANSFORMS, build_nested
 
-from .point_files import feature_names, points_from_array, read_point_file
+from .point_files import dataset_fact, feature_names, points_from_array, read_point_file
 
-_IMAGE_SHAPE_OF_DATASET = {"VoDDataset": DEFAULT_IMAGE_SHAPE["vod"], "TJ4DDataset": DEFAULT_IMAGE_SHAPE["tj4d"]}
 Calib = Union[None, str, os.PathLike, Dict[str, np.ndarray]]
-
-
-class LoadPointsFromDict(LoadPointsFromFile):
-    """`LoadPointsFromFile` for points already in memory: `results['points']` holds the raw
-    [N, load_dim] columns; `results['lidar_path']` (a path or a label) names them in log lines."""
-
-    def __call__(self, results: dict) -> dict:
-        results["points"] = self.prepare_points(results["points"], results.get("lidar_path", "points"))
-        results["num_pts_feats"] = len(self.use_dim)
-        return results
 
 
 def config_test_pipeline(cfg: Config) -> list:
@@ -73,19 +60,20 @@ class FramePipeline:
     def __init__(self, cfg: Config, calib: Calib = None, image_shape: Optional[Sequence[int]] = None,
                  pcd_fields: Optional[Sequence[str]] = None, note_no_calib: bool = True) -> None:
         transforms = config_test_pipeline(cfg)
-        load_args = load_points_cfg(cfg)
-        self.loader = LoadPointsFromDict(**load_args)
+        self.loader = build_nested(TRANSFORMS, dict(load_points_cfg(cfg), type="LoadPointsFromDict"))
         self.rest = [TRANSFORMS.build(t) for t in transforms[1:]]
         self.load_dim = self.loader.load_dim
         self.names = tuple(feature_names(dataset_type(cfg), self.load_dim))
         self.pcd_fields = None if pcd_fields is None else list(pcd_fields)
         self.calib = calib
         if image_shape is None:
-            image_shape = _IMAGE_SHAPE_OF_DATASET.get(dataset_type(cfg))
+            image_shape = dataset_fact(dataset_type(cfg), "IMAGE_SHAPE")
         if calib is not None and image_shape is None:
             raise ValueError(f"the camera field-of-view crop needs image_shape (H, W): {dataset_type(cfg)!r} "
                              f"has no default camera")
         self.image_shape = None if image_shape is None else (int(image_shape[0]), int(image_shape[1]))
+        self.fov_filter = None if calib is None else build_nested(
+            TRANSFORMS, dict(type="CameraFOVFilter", image_shape=self.image_shape))
         self._note_no_calib = note_no_calib
 
     def raw_points(self, frame, where: str) -> np.ndarray:
@@ -104,14 +92,11 @@ class FramePipeline:
                 raise FileNotFoundError(f"no calibration for frame {frame_id}: {path} does not exist")
         return read_calib(path)
 
-    def _fov_crop(self, points: np.ndarray, calib: Dict[str, np.ndarray], where: str) -> np.ndarray:
-        # Rows with NaN or Inf pass here so that the loader drops and counts them as for dataset files.
-        keep = camera_fov_mask(points, calib, self.image_shape) | ~np.isfinite(points[:, :3]).all(axis=1)
-        if not keep.all():
-            print_log(f"{where}: dropped {int((~keep).sum())} of {len(points)} points outside the camera's field "
-                      f"of view (image {self.image_shape[0]} x {self.image_shape[1]})", logger="current",
-                      level=logging.INFO)
-        return points[keep]
+    @property
+    def transforms(self) -> List:
+        """The point transforms a frame goes through after reading (the camera crop not included):
+        `LoadPointsFromDict`, then the config's own; `deploy.PointPreprocess.from_transforms` takes them."""
+        return [self.loader] + self.rest
 
     def __call__(self, frame, frame_id: Optional[str] = None) -> dict:
         """Args: frame: a point file path, or a numpy array / torch tensor [N, load_dim]; frame_id: the
@@ -123,17 +108,16 @@ class FramePipeline:
         points = self.raw_points(frame, where)
         results = dict(sample_idx=frame_id, lidar_path=where, num_pts_feats=self.load_dim)
         calib = self.frame_calib(frame_id)
+        results["points"] = points
         if calib is not None:
-            points = self._fov_crop(points, calib, where)
             results.update(calib=calib, image_shape=self.image_shape)
+            results = self.fov_filter(results)
         elif self._note_no_calib:
             # The training data were cropped to the camera's view (ref §2).
             print_log("no calibration given: the camera field-of-view crop that the training data had is skipped, "
                       "so points outside the camera's view are kept; pass a calibration to crop them",
                       logger="current", level=logging.WARNING)
             self._note_no_calib = False
-        results["points"] = points
-        results = self.loader(results)
-        for transform in self.rest:
+        for transform in self.transforms:
             results = transform(results)
         return results

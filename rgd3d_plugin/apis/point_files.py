@@ -11,22 +11,26 @@ import numpy as np
 import torch
 
 from rgd3d_plugin.datasets.kitti_io import read_points
+from rgd3d_plugin.registry import DATASETS
 
 from .pcd import read_pcd, select_fields
 
 POINT_EXTENSIONS = (".bin", ".npy", ".pcd")
-# The columns of each dataset's point files (ref §3), the PCD field names looked up by default.
-POINT_FEATURES = {
-    "VoDDataset": ("x", "y", "z", "RCS", "v_r", "v_r_compensated", "time"),
-    "TJ4DDataset": ("x", "y", "z", "V_r", "range", "power", "alpha", "beta"),
-}
+
+
+def dataset_fact(dataset_type: Optional[str], name: str):
+    """A registered dataset class's attribute (`POINT_FEATURES`, `IMAGE_SHAPE`, ...), or None for a dataset type
+    that is not this plugin's or has no such fact."""
+    dataset_cls = DATASETS.get(dataset_type) if dataset_type else None
+    return getattr(dataset_cls, name, None) or None
 
 
 def feature_names(dataset_type: Optional[str], load_dim: int) -> Sequence[str]:
-    """The names of the D raw columns: the dataset's (VoD, TJ4DRadSet) or x, y, z, feat3, feat4, ..."""
-    names = POINT_FEATURES.get(dataset_type)
+    """The names of the D raw columns: the dataset's `POINT_FEATURES` (the PCD field names looked up by
+    default; VoD, TJ4DRadSet) or x, y, z, feat3, feat4, ..."""
+    names = dataset_fact(dataset_type, "POINT_FEATURES")
     if names is not None and len(names) == load_dim:
-        return names
+        return tuple(names)
     return ("x", "y", "z") + tuple(f"feat{i}" for i in range(3, load_dim))
 
 

@@ -2,7 +2,6 @@
 
 Files are written to a temporary name and renamed, so an interrupted run never leaves a half-written file.
 """
-import inspect
 import json
 import os
 from typing import Dict, List, Optional, Sequence
@@ -10,8 +9,9 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 from mmengine.config import Config
 
-from rgd3d_plugin.evaluation.folders import write_kitti_result
+from rgd3d_plugin.datasets.kitti_io import write_kitti_result
 from rgd3d_plugin.registry import METRICS
+from rgd3d_plugin.runtime.atomic_write import atomic_write
 from rgd3d_plugin.structures.boxes import radar_boxes_to_kitti_annos
 
 BOX_FORMAT = "x, y, z_bottom, dx, dy, dz, yaw: radar frame (x forward, y left, z up), metres and radians"
@@ -25,9 +25,9 @@ def kitti_limit_range(cfg: Config) -> List[float]:
         if "pcd_limit_range" in evaluator:
             return [float(v) for v in evaluator["pcd_limit_range"]]
         metric = METRICS.get(evaluator.get("type")) if evaluator.get("type") else None
-        param = inspect.signature(metric).parameters.get("pcd_limit_range") if metric is not None else None
-        if param is not None and param.default is not inspect.Parameter.empty:
-            return [float(v) for v in param.default]
+        default = getattr(metric, "DEFAULT_PCD_LIMIT_RANGE", None)
+        if default is not None:
+            return [float(v) for v in default]
     if cfg.get("point_cloud_range") is None:
         raise ValueError(f"{cfg.filename}: no test_evaluator.pcd_limit_range and no point_cloud_range for the "
                          f"KITTI label files")
@@ -54,17 +54,10 @@ def frame_record(pred, class_names: Sequence[str], score_thr: float, config: Opt
                 label_names=[class_names[int(i)] for i in labels])
 
 
-def _atomic_write(path: str, text: str) -> None:
-    tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def write_json(out_dir: str, record: Dict) -> str:
     path = os.path.join(out_dir, f"{record['frame']}.json")
     # One key per line, each value compact (a box per row would be 9 lines in json's indented style).
-    _atomic_write(path, "{\n" + ",\n".join(f" {json.dumps(k)}: {json.dumps(v)}" for k, v in record.items()) + "\n}\n")
+    atomic_write(path, "{\n" + ",\n".join(f" {json.dumps(k)}: {json.dumps(v)}" for k, v in record.items()) + "\n}\n")
     return path
 
 

@@ -10,24 +10,17 @@ from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import mmengine
-import numpy as np
 from mmengine.logging import print_log
 from mmengine.utils import track_iter_progress
 
-from ..structures.boxes import project_to_image
+from ..structures.points import camera_fov_mask
 from .kitti_io import read_calib, read_image_shape, read_label, read_points, read_split, write_points
+from .tj4d import TJ4DDataset
+from .vod import VoDDataset
 
 INFO_VERSION = 1
-# mmdet3d's remove_outside_points keeps points in the image frustum between these depths (metres);
-# the authors' FOV crop goes through it (ref §2).
-FOV_NEAR_CLIP = 0.001
-FOV_FAR_CLIP = 100.0
-# (H, W) used when a dataset copy has no images. VoD: read from the devkit's example images
-# (1216 x 1936, also the camera resolution on the VoD website). TJ4DRadSet's public release has no
-# images; 960 x 1280 is an assumption consistent with its P2 principal point (625, 462): see
-# docs/datasets_prepare.md.
-DEFAULT_IMAGE_SHAPE = {"vod": (1216, 1936), "tj4d": (960, 1280)}
-NUM_POINT_FEATURES = {"vod": 7, "tj4d": 8}  # ref §3
+# The datasets' facts (point columns, default image shape), by the `dataset` name of their info files.
+DATASET_CLASSES = {cls.DATASET: cls for cls in (VoDDataset, TJ4DDataset)}
 VOD_RADAR_FOLDERS = {1: ("radar",), 3: ("radar_3_scans", "radar_3frames"), 5: ("radar_5_scans", "radar_5frames")}
 _IMAGE_EXTENSIONS = (".jpg", ".png", ".jpeg")
 
@@ -89,25 +82,6 @@ def tj4d_layout(root: str) -> Layout:
                   info_prefix="tj4d")
 
 
-def camera_fov_mask(points: np.ndarray, calib: Dict[str, np.ndarray], image_shape: Tuple[int, int],
-                    near: float = FOV_NEAR_CLIP, far: float = FOV_FAR_CLIP) -> np.ndarray:
-    """Points inside the camera's view frustum (in front of the camera and projecting into the image).
-
-    Args:
-        points: [N, C>=3] radar-frame points.
-        calib: 4x4 `P2`, `R0_rect`, `Tr_velo_to_cam`.
-        image_shape: (H, W).
-        near, far: depth limits of the frustum (metres).
-
-    Returns:
-        [N] bool.
-    """
-    height, width = image_shape
-    uvw = project_to_image(points[:, :3].astype(np.float64), calib)
-    u, v, w = uvw[:, 0], uvw[:, 1], uvw[:, 2]
-    return (w > near) & (w < far) & (u >= 0) & (u <= width) & (v >= 0) & (v <= height)
-
-
 def _in_part(folder: str, part: str) -> str:
     """`<...>/training/<kind>` moved to `<...>/<part>/<kind>`."""
     return os.path.join(os.path.dirname(os.path.dirname(folder)), part, os.path.basename(folder))
@@ -136,7 +110,7 @@ def _frame_info(layout: Layout, frame_id: str, out_dir: str, image_shape_default
     calib = read_calib(os.path.join(_in_part(layout.calib_dir, part), frame_id + ".txt"))
     image_path = _find_image(_in_part(layout.image_dir, part), frame_id)
     image_shape = read_image_shape(image_path) if image_path else tuple(image_shape_default)
-    num_features = NUM_POINT_FEATURES[layout.dataset]
+    num_features = len(DATASET_CLASSES[layout.dataset].POINT_FEATURES)
     points = read_points(os.path.join(_in_part(layout.velodyne_dir, part), frame_id + ".bin"), num_features)
     reduced = points[camera_fov_mask(points, calib, image_shape)]
     reduced_rel = os.path.join(layout.radar_folder, part, "velodyne_reduced", frame_id + ".bin")
@@ -167,7 +141,7 @@ def create_infos(layout: Layout, out_dir: str, image_shape_default: Optional[Tup
     Returns:
         split name -> written info file path.
     """
-    default = tuple(image_shape_default or DEFAULT_IMAGE_SHAPE[layout.dataset])
+    default = tuple(image_shape_default or DATASET_CLASSES[layout.dataset].IMAGE_SHAPE)
     splits = {os.path.splitext(name)[0]: read_split(os.path.join(layout.imagesets_dir, name))
               for name in sorted(os.listdir(layout.imagesets_dir)) if name.endswith(".txt")}
     if not splits:
@@ -180,7 +154,7 @@ def create_infos(layout: Layout, out_dir: str, image_shape_default: Optional[Tup
         print_log(f"{num_default} of {len(frame_ids)} frames have no image in {layout.image_dir}; "
                   f"their image_shape is the {layout.dataset} default {default} (H, W)", logger="current")
     metainfo = dict(dataset=layout.dataset, info_version=INFO_VERSION, radar_folder=layout.radar_folder,
-                    num_pts_feats=NUM_POINT_FEATURES[layout.dataset], fov_cropped=True,
+                    num_pts_feats=len(DATASET_CLASSES[layout.dataset].POINT_FEATURES), fov_cropped=True,
                     source_root=os.path.abspath(layout.root))
     written = {}
     for split, ids in splits.items():

@@ -10,6 +10,8 @@ from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 
+from ..runtime.atomic_write import atomic_write
+
 # KITTI label columns after the class name (docs: the KITTI object devkit's readme).
 LABEL_FIELDS = ("truncated", "occluded", "alpha", "bbox_x1", "bbox_y1", "bbox_x2", "bbox_y2",
                 "height", "width", "length", "x", "y", "z", "rotation_y", "score")
@@ -141,6 +143,37 @@ def read_label(path: str) -> Dict[str, np.ndarray]:
     return dict(name=np.array(names, dtype=str), truncated=v[:, 0], occluded=v[:, 1].astype(np.int64),
                 alpha=v[:, 2], bbox=v[:, 3:7], dimensions=v[:, [9, 7, 8]], location=v[:, 10:13],
                 rotation_y=v[:, 13], score=v[:, 14])
+
+
+def format_kitti_lines(anno: Dict[str, np.ndarray]) -> str:
+    """KITTI label text of one frame: `type trunc occ alpha x1 y1 x2 y2 h w l x y z ry score` per line.
+
+    Floats are written with `repr`, so reading the file back gives the same numbers.
+
+    Args:
+        anno: one frame's result dict (see `kitti_eval`); `dimensions` are (l, h, w).
+    """
+    n = len(anno["name"])
+    dims = np.asarray(anno["dimensions"], dtype=np.float64).reshape(n, 3)
+    cols = [np.asarray(anno.get("truncated", np.zeros(n)), dtype=np.float64).reshape(n, 1),
+            np.asarray(anno.get("occluded", np.zeros(n)), dtype=np.float64).reshape(n, 1),
+            np.asarray(anno.get("alpha", np.zeros(n)), dtype=np.float64).reshape(n, 1),
+            np.asarray(anno["bbox"], dtype=np.float64).reshape(n, 4), dims[:, [1, 2, 0]],
+            np.asarray(anno["location"], dtype=np.float64).reshape(n, 3),
+            np.asarray(anno["rotation_y"], dtype=np.float64).reshape(n, 1),
+            np.asarray(anno["score"], dtype=np.float64).reshape(n, 1)]
+    table = np.concatenate(cols, axis=1)
+    lines = []
+    for name, row in zip(anno["name"], table.tolist()):
+        row[1] = int(row[1])  # occlusion is an integer level
+        lines.append(" ".join([str(name)] + [repr(v) for v in row]))
+    return "".join(line + "\n" for line in lines)
+
+
+def write_kitti_result(path: str, anno: Dict[str, np.ndarray]) -> None:
+    """Writes one frame's label / result file atomically (`runtime.atomic_write`): an interrupted run never
+    leaves a half-written `<frame>.txt`, and `read_label` reads the same numbers back."""
+    atomic_write(path, format_kitti_lines(anno))
 
 
 def read_image_shape(path: str) -> Tuple[int, int]:

@@ -1,6 +1,6 @@
 """The base of VoDDataset and TJ4DDataset: info files from tools/create_data.py -> pipeline inputs."""
 import os
-from typing import Callable, List, Optional, Sequence, Union
+from typing import Callable, List, Optional, Sequence, Tuple, Union
 
 import mmengine
 import numpy as np
@@ -33,8 +33,11 @@ class KittiRadarDataset(BaseDataset):
             filter (BaseDataset ignores `filter_cfg`).
     """
 
-    METAINFO: dict = dict(classes=())
+    # The dataset's facts, read by the info builder, the synthetic generator and apis/ (DATASETS.get(name)):
+    METAINFO: dict = dict(classes=())  # the detected classes, in label order
     DATASET: str = ""  # the `dataset` key create_data writes into the info file's metainfo
+    POINT_FEATURES: Tuple[str, ...] = ()  # the float32 columns of the point files, in order (ref §3)
+    IMAGE_SHAPE: Tuple[int, int] = (0, 0)  # (H, W) of the camera image, for a copy without images
 
     def __init__(self, ann_file: str, data_root: str = "", pipeline: Sequence[Union[dict, Callable]] = (),
                  test_mode: bool = False, filter_empty_gt: bool = True, metainfo: Optional[dict] = None,

@@ -13,3 +13,7 @@ class TJ4DDataset(KittiRadarDataset):
 
     METAINFO = dict(classes=("Car", "Pedestrian", "Cyclist", "Truck"))
     DATASET = "tj4d"
+    POINT_FEATURES = ("x", "y", "z", "V_r", "range", "power", "alpha", "beta")
+    # The public release has no images: an assumption consistent with its P2 principal point (625, 462), see
+    # docs/datasets_prepare.md.
+    IMAGE_SHAPE = (960, 1280)

@@ -13,3 +13,6 @@ class VoDDataset(KittiRadarDataset):
 
     METAINFO = dict(classes=("Car", "Pedestrian", "Cyclist"))
     DATASET = "vod"
+    POINT_FEATURES = ("x", "y", "z", "RCS", "v_r", "v_r_compensated", "time")
+    # Read from the devkit's example images (also the camera resolution on the VoD website).
+    IMAGE_SHAPE = (1216, 1936)

@@ -89,7 +89,7 @@ def export_detector(detector: nn.Module, preprocess: PointPreprocess, package_pa
     Args:
         detector: the trained detector (see `DetectorGraph`), in fp32 or after `to_bf16_convolutions` (the
             caller has checked that the device supports bf16).
-        preprocess: the config's test pipeline in torch (`PointPreprocess.from_pipeline`).
+        preprocess: the config's test pipeline in torch (`PointPreprocess.from_transforms`).
         package_path: where the `.pt2` goes (its folder is created).
         class_names: the names of the label ids.
         example: raw points to trace with [N, load_dim] (default: `example_points`).

@@ -1,46 +1,28 @@
 """The config's test pipeline on one frame's raw points, as torch ops that torch.export can trace.
 
 The exported package takes the raw columns of a point file (radar frame, not normalised, not filtered) and
-runs what the dataset pipeline does to them, in the same order and with the same float32 arithmetic:
-`LoadPointsFromFile` (drop rows with NaN or Inf, normalise, keep `use_dim`), then `RemoveDuplicatePoints`
-(ref §6) and `PointsRangeFilter` (strict bounds) in the config's order; `Pack3DDetInputs` has nothing to do.
-Any other transform is refused by name, so that a package never silently skips a step its config has.
+runs what the dataset pipeline does to them, in the same order and with the same code
+(`structures/points.py`, which the dataset transforms run on numpy): `LoadPointsFromFile` (drop rows with NaN
+or Inf, normalise, keep `use_dim`), then `RemoveDuplicatePoints` (ref §6) and `PointsRangeFilter` (strict
+bounds) in the config's order; `Pack3DDetInputs` has nothing to do. The steps and their arguments are read
+from the built transform objects, so the package has the config's values, defaults included. Any other
+transform is refused by name, so that a package never silently skips a step its config has.
 """
 from typing import Optional, Sequence, Tuple
 
 import torch
 from torch import nn
 
+from rgd3d_plugin.structures.points import finite_rows, in_range_mask, merge_duplicate_points, normalise_columns
+
 SUPPORTED_TRANSFORMS = ("LoadPointsFromFile", "RemoveDuplicatePoints", "PointsRangeFilter", "Pack3DDetInputs")
 
 
-def remove_duplicate_points(points: torch.Tensor, atol: float) -> torch.Tensor:
-    """Merges points whose xyz round to the same multiple of `atol` by averaging every column (in float64),
-    returned in lexicographic order of the rounded (x, y, z): `RemoveDuplicatePoints` in torch.
-
-    Args:
-        points: [N, C] float32, xyz first.
-        atol: the grid in metres.
-
-    Returns:
-        [M, C] float32, M <= N.
-    """
-    keys = torch.round(points[:, :3].double() / atol).long()
-    # Lexicographic order of the keys: stable sorts from the last key column to the first.
-    order = torch.arange(points.shape[0], device=points.device)
-    for column in (2, 1, 0):
-        order = order[torch.argsort(keys[order, column], stable=True)]
-    sorted_keys = keys[order]
-    new_group = torch.ones(points.shape[0], dtype=torch.bool, device=points.device)
-    new_group[1:] = (sorted_keys[1:] != sorted_keys[:-1]).any(dim=1)
-    group = torch.cumsum(new_group.long(), 0) - 1  # [N] group of each sorted point
-    num_groups = new_group.sum().item()  # an int, or an unbacked SymInt under torch.export
-    torch._check(num_groups <= points.shape[0])
-    sums = points.new_zeros((num_groups, points.shape[1]), dtype=torch.float64)
-    sums.index_add_(0, group, points[order].double())
-    counts = points.new_zeros(num_groups, dtype=torch.float64)
-    counts.index_add_(0, group, torch.ones_like(group, dtype=torch.float64))
-    return (sums / counts[:, None]).to(points.dtype)
+def _kind(transform) -> str:
+    """The supported transform `transform` is (by class name, its own or a base's: `LoadPointsFromDict` is a
+    `LoadPointsFromFile`), else its own class name."""
+    names = [cls.__name__ for cls in type(transform).__mro__]
+    return next((name for name in names if name in SUPPORTED_TRANSFORMS), names[0])
 
 
 class PointPreprocess(nn.Module):
@@ -78,43 +60,40 @@ class PointPreprocess(nn.Module):
         return ", ".join(names + [name for name, _ in self.steps])
 
     @classmethod
-    def from_pipeline(cls, pipeline: Sequence[dict]) -> "PointPreprocess":
-        """From a config's test pipeline (a list of transform dicts, LoadPointsFromFile first).
+    def from_transforms(cls, transforms: Sequence[object]) -> "PointPreprocess":
+        """From the built transforms of a config's test pipeline, a `LoadPointsFromFile` (or its subclass
+        `LoadPointsFromDict`) first: e.g. `apis.FramePipeline(cfg).transforms`.
 
         Raises:
             ValueError: naming a transform that has no in-graph version, or a pipeline that does not start
                 with LoadPointsFromFile.
         """
-        pipeline = [dict(t) for t in pipeline]
-        if not pipeline or pipeline[0].get("type") != "LoadPointsFromFile":
-            first = pipeline[0].get("type") if pipeline else None
+        transforms = list(transforms)
+        if not transforms or _kind(transforms[0]) != "LoadPointsFromFile":
+            first = type(transforms[0]).__name__ if transforms else None
             raise ValueError(f"the test pipeline must start with LoadPointsFromFile, got {first!r}")
-        load = pipeline[0]
-        load_dim = int(load.get("load_dim", 4))
-        use_dim = load.get("use_dim", 4)
-        use_dim = list(range(use_dim)) if isinstance(use_dim, int) else list(use_dim)
+        load = transforms[0]
         steps = []
-        for transform in pipeline[1:]:
-            kind = transform.get("type")
+        for transform in transforms[1:]:
+            kind = _kind(transform)
             if kind not in SUPPORTED_TRANSFORMS[1:]:
                 raise ValueError(f"the test pipeline's {kind!r} has no in-graph version; an exported package "
                                  f"supports {', '.join(SUPPORTED_TRANSFORMS)}")
             if kind == "RemoveDuplicatePoints":
-                steps.append(("merge duplicates", float(transform.get("atol", 1e-4))))
+                steps.append(("merge duplicates", float(transform.atol)))
             elif kind == "PointsRangeFilter":
-                steps.append(("range filter", [float(v) for v in transform["point_cloud_range"]]))
-        return cls(load_dim, use_dim, load.get("norm_mean"), load.get("norm_std"), steps)
+                steps.append(("range filter", [float(v) for v in transform.pcr]))
+        norm = [None if v is None else [float(x) for x in v] for v in (load.norm_mean, load.norm_std)]
+        return cls(load.load_dim, load.use_dim, norm[0], norm[1], steps)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
         """Args: points [N, load_dim] float32 raw columns. Returns [M, len(use_dim)] float32."""
-        points = points[torch.isfinite(points).all(dim=1)]
-        if self.normalise:
-            points = (points - self.norm_mean) / self.norm_std
-        points = points[:, self.use_dim]
+        points = points[finite_rows(points)]
+        mean, std = (self.norm_mean, self.norm_std) if self.normalise else (None, None)
+        points = normalise_columns(points, self.use_dim, mean, std)
         for name, arg in self.steps:
             if name == "merge duplicates":
-                points = remove_duplicate_points(points, arg)
+                points = merge_duplicate_points(points, arg)
             else:
-                lo, hi = points.new_tensor(arg[:3]), points.new_tensor(arg[3:])
-                points = points[((points[:, :3] > lo) & (points[:, :3] < hi)).all(dim=1)]
+                points = points[in_range_mask(points, arg)]
         return points

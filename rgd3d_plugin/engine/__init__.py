@@ -1,13 +1,10 @@
-"""Engine glue: the project Runner, its hooks (seeding, time budget, thread tuning, pictures), vis backends.
+"""Engine glue: the project Runner (`engine.runner`) and its hooks (`engine.hooks`), nothing else.
 
-Safe checkpoint loading is installed by `import rgd3d_plugin` itself (`rgd3d_plugin.utils.checkpoint_loading`).
+Safe checkpoint loading is installed by `import rgd3d_plugin` itself (`rgd3d_plugin.runtime.checkpoint_loading`);
+the vis backend lives in `rgd3d_plugin.visualization.vis_backend`, timing in `rgd3d_plugin.profiling`.
 """
-from rgd3d_plugin.engine.budget_plan import TrainTimeBudgetHook
-from rgd3d_plugin.engine.prediction_hook import PredictionPictureHook
+from rgd3d_plugin.engine.hooks import (AdaptiveThreadsHook, EpochSeedHook, PredictionPictureHook,
+                                       TrainTimeBudgetHook)
 from rgd3d_plugin.engine.runner import RGD3DRunner
-from rgd3d_plugin.engine.seeding import EpochSeedHook
-from rgd3d_plugin.engine.thread_tuning import AdaptiveThreadsHook
-from rgd3d_plugin.engine.vis_backend import OptionalTensorboardVisBackend
 
-__all__ = ["AdaptiveThreadsHook", "EpochSeedHook", "OptionalTensorboardVisBackend", "PredictionPictureHook",
-           "RGD3DRunner", "TrainTimeBudgetHook"]
+__all__ = ["AdaptiveThreadsHook", "EpochSeedHook", "PredictionPictureHook", "RGD3DRunner", "TrainTimeBudgetHook"]

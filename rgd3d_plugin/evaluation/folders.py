@@ -1,8 +1,5 @@
-"""KITTI label / result folders: writing result files and evaluating a result folder.
-
-Result files are written to a temporary name and renamed, so an interrupted run never leaves a
-half-written `<frame>.txt`; a rerun overwrites every file and gives the same folder.
-"""
+"""Evaluating a folder of KITTI result files against a label folder (both read with `datasets.kitti_io`,
+whose `write_kitti_result` writes such files)."""
 import os
 from typing import Dict, Optional, Sequence
 
@@ -12,39 +9,6 @@ from rgd3d_plugin.datasets.kitti_io import read_label
 
 from .kitti_eval import kitti_eval
 from .protocols import get_protocol
-
-
-def format_kitti_lines(anno: Dict[str, np.ndarray]) -> str:
-    """KITTI label text of one frame: `type trunc occ alpha x1 y1 x2 y2 h w l x y z ry score` per line.
-
-    Floats are written with `repr`, so reading the file back gives the same numbers.
-
-    Args:
-        anno: one frame's result dict (see `kitti_eval`); `dimensions` are (l, h, w).
-    """
-    n = len(anno["name"])
-    dims = np.asarray(anno["dimensions"], dtype=np.float64).reshape(n, 3)
-    cols = [np.asarray(anno.get("truncated", np.zeros(n)), dtype=np.float64).reshape(n, 1),
-            np.asarray(anno.get("occluded", np.zeros(n)), dtype=np.float64).reshape(n, 1),
-            np.asarray(anno.get("alpha", np.zeros(n)), dtype=np.float64).reshape(n, 1),
-            np.asarray(anno["bbox"], dtype=np.float64).reshape(n, 4), dims[:, [1, 2, 0]],
-            np.asarray(anno["location"], dtype=np.float64).reshape(n, 3),
-            np.asarray(anno["rotation_y"], dtype=np.float64).reshape(n, 1),
-            np.asarray(anno["score"], dtype=np.float64).reshape(n, 1)]
-    table = np.concatenate(cols, axis=1)
-    lines = []
-    for name, row in zip(anno["name"], table.tolist()):
-        row[1] = int(row[1])  # occlusion is an integer level
-        lines.append(" ".join([str(name)] + [repr(v) for v in row]))
-    return "".join(line + "\n" for line in lines)
-
-
-def write_kitti_result(path: str, anno: Dict[str, np.ndarray]) -> None:
-    """Writes one frame's result file atomically (temporary file, then rename)."""
-    tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "w") as f:
-        f.write(format_kitti_lines(anno))
-    os.replace(tmp, path)
 
 
 def _read(path: str, what: str) -> Dict[str, np.ndarray]:

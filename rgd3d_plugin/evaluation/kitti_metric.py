@@ -1,15 +1,15 @@
 """The shared part of VoDMetric and TJ4DMetric: radar-frame predictions -> KITTI results -> `kitti_eval`."""
 import os
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
 from mmengine.evaluator import BaseMetric
 from mmengine.logging import print_log
 
+from rgd3d_plugin.datasets.kitti_io import write_kitti_result
 from rgd3d_plugin.structures.boxes import radar_boxes_to_kitti_annos
 
-from .folders import write_kitti_result
 from .kitti_eval import kitti_eval
 from .protocols import get_protocol
 
@@ -38,7 +38,14 @@ class KittiStyleMetric(BaseMetric):
         result_dir: if set, one KITTI result file per frame is written there (`<sample_idx>.txt`).
         protocol_options: passed to `kitti_eval` (`vod_devkit_1_0_3`, `tj4d_overall_map`).
         collect_device, prefix, collect_dir: see mmengine's BaseMetric.
+
+    Class constants (read by apis/ and tools/ instead of the constructor's signature):
+        DEFAULT_PCD_LIMIT_RANGE: the subclass's default `pcd_limit_range` (None: it has none).
+        WRITES_KITTI_RESULT_FILES: the metric takes `result_dir` and writes KITTI result files there.
     """
+
+    DEFAULT_PCD_LIMIT_RANGE: Optional[Tuple[float, ...]] = None
+    WRITES_KITTI_RESULT_FILES: bool = True
 
     def __init__(self, protocol: str, pcd_limit_range: Sequence[float], result_dir: Optional[str] = None,
                  protocol_options: Optional[Dict] = None, collect_device: str = "cpu",

@@ -5,8 +5,6 @@ from rgd3d_plugin.registry import METRICS
 
 from .kitti_metric import KittiStyleMetric
 
-# ref §24: the authors' TJ4D post_center_range, used as pcd_limit_range in the KITTI conversion
-TJ4D_PCD_LIMIT_RANGE = (-5.0, -45.0, -7.0, 75.0, 45.0, 5.0)
 
 
 @METRICS.register_module()
@@ -28,9 +26,11 @@ class TJ4DMetric(KittiStyleMetric):
     """
 
     default_prefix = "tj4d"
+    # ref §24: the authors' TJ4D post_center_range, used as pcd_limit_range in the KITTI conversion
+    DEFAULT_PCD_LIMIT_RANGE = (-5.0, -45.0, -7.0, 75.0, 45.0, 5.0)
 
-    def __init__(self, pcd_limit_range: Sequence[float] = TJ4D_PCD_LIMIT_RANGE, tj4d_overall_map: str = "authors",
-                 result_dir: Optional[str] = None, collect_device: str = "cpu", prefix: Optional[str] = None,
-                 collect_dir: Optional[str] = None) -> None:
+    def __init__(self, pcd_limit_range: Sequence[float] = DEFAULT_PCD_LIMIT_RANGE,
+                 tj4d_overall_map: str = "authors", result_dir: Optional[str] = None, collect_device: str = "cpu",
+                 prefix: Optional[str] = None, collect_dir: Optional[str] = None) -> None:
         super().__init__("tj4d", pcd_limit_range, result_dir, dict(tj4d_overall_map=tj4d_overall_map),
                          collect_device, prefix, collect_dir)

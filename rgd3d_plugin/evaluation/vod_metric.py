@@ -5,8 +5,6 @@ from rgd3d_plugin.registry import METRICS
 
 from .kitti_metric import KittiStyleMetric
 
-# ref §19 / §24: the authors' VoD post_center_range, used as pcd_limit_range in the KITTI conversion
-VOD_PCD_LIMIT_RANGE = (-5.0, -30.6, -6.0, 56.2, 30.6, 5.0)
 
 
 @METRICS.register_module()
@@ -26,9 +24,11 @@ class VoDMetric(KittiStyleMetric):
     """
 
     default_prefix = "vod"
+    # ref §19 / §24: the authors' VoD post_center_range, used as pcd_limit_range in the KITTI conversion
+    DEFAULT_PCD_LIMIT_RANGE = (-5.0, -30.6, -6.0, 56.2, 30.6, 5.0)
 
-    def __init__(self, pcd_limit_range: Sequence[float] = VOD_PCD_LIMIT_RANGE, vod_devkit_1_0_3: bool = False,
-                 result_dir: Optional[str] = None, collect_device: str = "cpu", prefix: Optional[str] = None,
-                 collect_dir: Optional[str] = None) -> None:
+    def __init__(self, pcd_limit_range: Sequence[float] = DEFAULT_PCD_LIMIT_RANGE,
+                 vod_devkit_1_0_3: bool = False, result_dir: Optional[str] = None, collect_device: str = "cpu",
+                 prefix: Optional[str] = None, collect_dir: Optional[str] = None) -> None:
         super().__init__("vod", pcd_limit_range, result_dir, dict(vod_devkit_1_0_3=vod_devkit_1_0_3),
                          collect_device, prefix, collect_dir)

@@ -44,8 +44,9 @@ def bev_gaussian_splat(means: Tensor, scales: Tensor, rotations: Tensor, opaciti
             (xmin + (c + 0.5)·dx, ymin + (r + 0.5)·dy).
         eps2d: pixel² added to the diagonal of Σ2d.
         alpha_min, alpha_max, t_min: compositing thresholds (0 <= alpha_min <= alpha_max < 1, 0 <= t_min < 1).
-        backend: 'auto' (the compiled backend of the inputs' device; on CUDA with deterministic algorithms
-            enabled and gradients needed, 'torch'), 'cpu', 'cuda' or 'torch' (the pure-PyTorch reference).
+        backend: 'auto', 'cpu', 'cuda' or 'torch' (the pure-PyTorch reference), chosen by
+            `dispatch.select_backend` ('auto': the compiled backend of the inputs' device when it is built, else
+            the reference; on CUDA with deterministic algorithms enabled and gradients needed, 'torch').
         check_values: check finiteness, scales > 0, non-zero quaternions, opacities in (0, 1] and the batch_idx
             range. One pass over the inputs (a host sync on CUDA); switch off for speed. Skipped under
             torch.compile. Every backend checks the batch_idx range even without it.
@@ -56,7 +57,7 @@ def bev_gaussian_splat(means: Tensor, scales: Tensor, rotations: Tensor, opaciti
     Raises:
         ValueError: a bad shape, device, value or option, naming the argument.
         TypeError: an argument of the wrong type or dtype.
-        RuntimeError: the chosen compiled backend is not built (the message says how to build it).
+        RuntimeError: the compiled backend asked for by name is not built (the message says how to build it).
     """
     height, width = _check_args(means, scales, rotations, opacities, features, batch_idx, batch_size, bev_range,
                                 bev_shape, eps2d, alpha_min, alpha_max, t_min)
@@ -65,14 +66,12 @@ def bev_gaussian_splat(means: Tensor, scales: Tensor, rotations: Tensor, opaciti
     needs_grad = torch.is_grad_enabled() and any(t.requires_grad for t in (means, scales, rotations, opacities,
                                                                           features))
     # The CUDA backward sums with atomicAdd.
-    backend = dispatch.resolve_backend(_OP_NAME, backend, means.device, needs_grad=needs_grad,
-                                       deterministic_cuda_backward=False)
+    backend = dispatch.select_backend(_OP_NAME, backend, means.device, library_op="_bev_gaussian_splat_fwd",
+                                      needs_grad=needs_grad, deterministic_cuda_backward=False)
     if backend == "torch":
         return bev_gaussian_splat_ref(means, scales, rotations, opacities, features, batch_idx, batch_size,
                                       bev_range, bev_shape, eps2d=eps2d, alpha_min=alpha_min, alpha_max=alpha_max,
                                       t_min=t_min)
-    if not dispatch.tracing():
-        dispatch.require_backend(backend, _OP_NAME)
     means2d, cov2d = project_gaussians_bev(means, scales, rotations, bev_range, bev_shape, eps2d)
     out, _, _ = torch.ops.rgd3d_plugin._bev_gaussian_splat_fwd(
         means2d, cov2d, opacities, features, means.detach(), batch_idx, int(batch_size), height, width,

@@ -8,7 +8,7 @@ AOTInductor minutes to compile; the op is one node. Both give the same mask bit 
 import torch
 
 from . import dispatch
-from .greedy_nms_ref import circle_nms_ref
+from .circle_nms_ref import circle_nms_ref
 
 _OP_NAME = "circle_nms"
 
@@ -60,8 +60,8 @@ def circle_nms(centers: torch.Tensor, valid: torch.Tensor, dist_thresh: float, p
         valid: [B, K] bool candidates taking part (the others neither suppress nor are kept).
         dist_thresh: squared-distance threshold in m^2.
         post_max_size: at most this many kept per row (the best ones).
-        backend: 'auto' (the compiled backend of the device when it is built, else the reference), 'cpu',
-            'cuda' or 'torch' (`circle_nms_ref`).
+        backend: 'auto', 'cpu', 'cuda' or 'torch' (`circle_nms_ref`), chosen by `dispatch.select_backend`
+            ('auto': the compiled backend of the device when it is built, else the reference).
 
     Returns:
         [B, K] bool mask of the kept candidates.
@@ -71,14 +71,9 @@ def circle_nms(centers: torch.Tensor, valid: torch.Tensor, dist_thresh: float, p
         RuntimeError: when the compiled backend asked for by name is not built.
     """
     _check_inputs(centers, valid, dist_thresh, post_max_size)
-    chosen = dispatch.resolve_backend(_OP_NAME, backend, centers.device)
-    if backend == "auto" and chosen != "torch" and not dispatch.tracing() and not dispatch.has_backend(
-            chosen, _OP_NAME, _OP_NAME):
-        chosen = "torch"  # the same answer, only slower (and unrolled under torch.export)
-    if chosen == "torch":
+    # The reference gives the same mask, only slower (and unrolled under torch.export).
+    if dispatch.select_backend(_OP_NAME, backend, centers.device, library_op=_OP_NAME) == "torch":
         return circle_nms_ref(centers, valid, dist_thresh, post_max_size)
-    if not dispatch.tracing():
-        dispatch.require_backend(chosen, _OP_NAME, _OP_NAME)
     return torch.ops.rgd3d_plugin.circle_nms(centers.detach(), valid, float(dist_thresh), int(post_max_size))
 
 

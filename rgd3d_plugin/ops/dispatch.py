@@ -1,12 +1,16 @@
 """Backend choice shared by the compiled ops: which backends exist, which one a call runs on, and how to build one.
 
-Importing the package never needs the compiled library `rgd3d_plugin._C`; calling a compiled backend does, and
-then the error says what is missing and how to build it. While `torch.compile` traces a call, the ops skip every
+Importing the package never needs the compiled library `rgd3d_plugin._C`. One rule for every op
+(`select_backend`): `backend='auto'` runs the compiled backend of the inputs' device when the loaded library has
+it, else the op's pure-PyTorch reference (the same results, slower), with one warning per op and device that says
+what is missing and how to build it; a compiled backend asked for by name that is not built raises that message
+as a RuntimeError. While `torch.compile` traces a call, the ops skip every
 check that reads a Python scalar or build information (`tracing()`): the eager call that any compiled model is
 first built and run with has already made them, and under `torch.compile(dynamic=True)` the scalars are symbolic.
 """
 import functools
 import importlib
+import warnings
 from typing import Optional, Tuple
 
 import torch
@@ -100,21 +104,51 @@ def tracing() -> bool:
     return torch.compiler.is_compiling()
 
 
-def resolve_backend(op_name: str, backend: str, device: torch.device, *, needs_grad: bool = False,
-                    deterministic_cuda_backward: bool = True) -> str:
-    """The backend a call runs on: 'cpu', 'cuda' (compiled) or 'torch' (the pure-PyTorch reference).
+@functools.lru_cache(maxsize=None)
+def _warn_reference_fallback(op_name: str, device_type: str, library_op: Optional[str]) -> None:
+    """Warns once per op and device that 'auto' runs the reference, and why."""
+    reason = _missing_backend(device_type, op_name, library_op) or f"{op_name}: no compiled {device_type} backend."
+    warnings.warn(f"{reason} backend='auto' runs the pure-PyTorch reference instead (the same results, slower).",
+                  RuntimeWarning, stacklevel=4)
+
+
+def select_backend(op_name: str, backend: str, device: torch.device, *, library_op: Optional[str] = None,
+                   needs_grad: bool = False, deterministic_cuda_backward: bool = True) -> str:
+    """The backend a call runs on, by the one rule of every op: 'cpu', 'cuda' (compiled) or 'torch' (reference).
+
+    'auto' takes the compiled backend of `device` when the loaded library has it, else 'torch' after a warning
+    (once per op and device) that names what is missing and how to build it. A compiled backend asked for by
+    name must be built. While torch.compile traces, nothing is checked (the eager call already chose).
 
     Args:
-        op_name: named in the errors.
-        backend: 'auto' (the compiled backend of `device`), 'cpu', 'cuda' or 'torch'.
+        op_name: named in the errors and the warning.
+        backend: 'auto', 'cpu', 'cuda' or 'torch'.
         device: where the inputs are.
+        library_op: the op's name in the library, checked to exist (a build older than the op lacks it).
         needs_grad: whether this call will be differentiated.
         deterministic_cuda_backward: False when the op's CUDA backward is not deterministic; 'auto' then takes
             'torch' on CUDA while `torch.use_deterministic_algorithms(True)` is on and gradients are needed.
 
     Raises:
         ValueError: an unknown backend, or a compiled backend for another device than the inputs'.
+        RuntimeError: a compiled backend asked for by name that is not built (the message says how to build it).
     """
+    chosen = _requested_backend(op_name, backend, device, needs_grad=needs_grad,
+                                deterministic_cuda_backward=deterministic_cuda_backward)
+    if chosen == "torch" or tracing():
+        return chosen
+    if backend != "auto":
+        require_backend(chosen, op_name, library_op)
+        return chosen
+    if has_backend(chosen, op_name, library_op):
+        return chosen
+    _warn_reference_fallback(op_name, chosen, library_op)
+    return "torch"
+
+
+def _requested_backend(op_name: str, backend: str, device: torch.device, *, needs_grad: bool,
+                       deterministic_cuda_backward: bool) -> str:
+    """The backend a call asks for (arguments as for `select_backend`), before it is checked to be built."""
     if backend not in BACKENDS:
         raise ValueError(f"{op_name}: backend must be one of {BACKENDS}, got {backend!r}")
     device_type = device.type

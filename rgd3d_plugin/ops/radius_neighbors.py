@@ -64,24 +64,22 @@ def radius_neighbors(xyz: torch.Tensor, batch_idx: Optional[torch.Tensor], radiu
         xyz: [N, 3] float32 or float64 coordinates in metres, finite.
         batch_idx: [N] int64 batch item of each point (>= 0, any order), or None for one frame.
         radius: neighbourhood radius in metres (> 0).
-        backend: 'auto' (the compiled backend of xyz's device), 'cpu', 'cuda' or 'torch' (the brute-force
-            reference, O(N²) time, chunked memory).
+        backend: 'auto', 'cpu', 'cuda' or 'torch' (the brute-force reference, O(N²) time, chunked memory),
+            chosen by `dispatch.select_backend` ('auto': the compiled backend of xyz's device when it is
+            built, else the reference).
 
     Returns:
         (center [P], neighbor [P]) int64 point indices.
 
     Raises:
         TypeError / ValueError: naming the argument that has the wrong type, shape, device or value.
-        RuntimeError: when the compiled backend asked for is not built.
+        RuntimeError: when the compiled backend asked for by name is not built.
     """
     if batch_idx is None and isinstance(xyz, torch.Tensor):
         batch_idx = torch.zeros(xyz.shape[0], dtype=torch.long, device=xyz.device)
     _check_inputs(xyz, batch_idx, radius)
-    backend = dispatch.resolve_backend(_OP_NAME, backend, xyz.device)
-    if backend == "torch":
+    if dispatch.select_backend(_OP_NAME, backend, xyz.device, library_op=_OP_NAME) == "torch":
         return radius_neighbors_ref(xyz, batch_idx, float(radius))
-    if not dispatch.tracing():
-        dispatch.require_backend(backend, _OP_NAME)
     return torch.ops.rgd3d_plugin.radius_neighbors(xyz.detach(), batch_idx, float(radius))
 
 

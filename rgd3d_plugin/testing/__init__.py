@@ -4,5 +4,6 @@
 - `vod_devkit.run_vod_devkit`: runs the View-of-Delft devkit, installed in an environment of its own
   (`tools/setup_devkit_env.sh`), on KITTI folders.
 - `scripts.load_script`: a command-line script of tools/ or dev/ imported as a module.
-- `no_skip.pytest_runtest_makereport`: the RGD3D_NO_SKIP=1 hook that turns skips into failures (CI).
+
+The suite's pytest hooks (the RGD3D_NO_SKIP=1 skip policy) live under tests/, not here: only tests use them.
 """

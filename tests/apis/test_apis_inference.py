@@ -59,8 +59,9 @@ def test_predictions_equal_the_dataset_path_of_tools_test(demo_model, vod_exampl
         sample = dataset[i]
         frame = sample["data_samples"].metainfo["sample_idx"]
         want = demo_model.test_step(pseudo_collate([sample]))[0]
-        got = inference_detector(demo_model, vod_example / "radar" / "training" / "velodyne" / f"{frame}.bin",
-                                 calib=calib)
+        got, data = inference_detector(demo_model, vod_example / "radar" / "training" / "velodyne" / f"{frame}.bin",
+                                       calib=calib)
+        assert torch.equal(data["inputs"]["points"], sample["inputs"]["points"])  # what the model was given
         assert len(want.pred_instances_3d) > 0 and _same(got, want), frame
         assert got.metainfo["sample_idx"] == frame and got.metainfo["image_shape"] == (1216, 1936)
 
@@ -73,15 +74,19 @@ def test_every_frame_format_gives_the_same_boxes(demo_model, tmp_path):
     # Another field order and other names, mapped by pcd_fields.
     order = [6, 0, 4, 1, 5, 2, 3]
     write_pcd(tmp_path / "renamed.pcd", points[:, order], ["t", "x", "doppler", "y", "vc", "z", "rcs"], binary=True)
-    want = inference_detector(demo_model, str(tmp_path / "f.bin"))
+    want, _ = inference_detector(demo_model, str(tmp_path / "f.bin"))
     assert len(want.pred_instances_3d) > 0
     for frame in (tmp_path / "f.npy", tmp_path / "ascii.pcd", points, torch.from_numpy(points)):
-        assert _same(inference_detector(demo_model, frame), want)
-    renamed = inference_detector(demo_model, tmp_path / "renamed.pcd",
-                                 pcd_fields=["x", "y", "z", "rcs", "doppler", "vc", "t"])
+        assert _same(inference_detector(demo_model, frame)[0], want)
+    renamed, _ = inference_detector(demo_model, tmp_path / "renamed.pcd",
+                                    pcd_fields=["x", "y", "z", "rcs", "doppler", "vc", "t"])
     assert _same(renamed, want)
-    several = inference_detector(demo_model, [tmp_path / "f.bin", points])
+    # mmdet3d 1.4's shapes: (result, data) for one frame, two lists for a list.
+    several, datas = inference_detector(demo_model, [tmp_path / "f.bin", points])
     assert isinstance(several, list) and len(several) == 2 and all(_same(s, want) for s in several)
+    assert isinstance(datas, list) and len(datas) == 2
+    assert torch.equal(datas[0]["inputs"]["points"], datas[1]["inputs"]["points"])
+    assert datas[0]["data_samples"].metainfo["lidar_path"] == str(tmp_path / "f.bin")
 
 
 def test_nan_points_are_dropped_and_counted(demo_model, tmp_path, log_messages):
@@ -91,18 +96,18 @@ def test_nan_points_are_dropped_and_counted(demo_model, tmp_path, log_messages):
     inf_row[0, 4] = np.inf  # one non-finite value in a feature column is enough
     dirty = np.concatenate([points[:5], nan_row, points[5:100], inf_row, points[100:]])
     dirty.tofile(tmp_path / "dirty.bin")
-    got = inference_detector(demo_model, tmp_path / "dirty.bin")
-    assert _same(got, inference_detector(demo_model, points))
+    got, _ = inference_detector(demo_model, tmp_path / "dirty.bin")
+    assert _same(got, inference_detector(demo_model, points)[0])
     assert any(m.endswith("dirty.bin: dropped 2 of 302 points with NaN or Inf values") for m in log_messages)
 
 
 def test_an_empty_file_gives_an_empty_result(demo_model, tmp_path):
     (tmp_path / "empty.bin").write_bytes(b"")
-    result = inference_detector(demo_model, tmp_path / "empty.bin")
+    result, _ = inference_detector(demo_model, tmp_path / "empty.bin")
     assert result.pred_instances_3d.bboxes_3d.shape == (0, 7) and len(result.pred_instances_3d.scores_3d) == 0
     out_of_range = _synthetic_frame(20)
     out_of_range[:, 0] = -5.0  # behind the radar: the range filter leaves nothing
-    assert len(inference_detector(demo_model, out_of_range).pred_instances_3d) == 0
+    assert len(inference_detector(demo_model, out_of_range)[0].pred_instances_3d) == 0
 
 
 @pytest.mark.parametrize("make, message", [
@@ -209,6 +214,6 @@ def test_init_detector_loads_the_checkpoint_and_takes_a_config_object(demo_model
     assert model.dataset_meta == dict(classes=["Car", "Pedestrian", "Cyclist"])
     for key, value in demo_model.state_dict().items():
         assert torch.equal(model.state_dict()[key], value), key
-    result = inference_detector(model, _synthetic_frame())
+    result, _ = inference_detector(model, _synthetic_frame())
     counts = torch.bincount(result.pred_instances_3d.labels_3d, minlength=3)
     assert (counts <= 5).all() and counts.sum() > 0  # at most post_max_size per task (one class each)

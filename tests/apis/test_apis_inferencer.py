@@ -43,7 +43,7 @@ def test_it_is_registered_and_built_by_name(checkpoint):
 
 def _median_score(demo_model, vod_example):
     calib = vod_example / "radar" / "training" / "calib"
-    result = inference_detector(demo_model, _velodyne(vod_example) / "00549.bin", calib=calib)
+    result, _ = inference_detector(demo_model, _velodyne(vod_example) / "00549.bin", calib=calib)
     return float(result.pred_instances_3d.scores_3d.median())
 
 
@@ -54,7 +54,7 @@ def test_json_files_hold_the_predictions_above_the_threshold(inferencer, demo_mo
     calib = vod_example / "radar" / "training" / "calib"
     for frame in ("00549", "01047", "01201"):
         record = json.loads((tmp_path / f"{frame}.json").read_text())
-        want = inference_detector(demo_model, _velodyne(vod_example) / f"{frame}.bin", calib=calib).pred_instances_3d
+        want = inference_detector(demo_model, _velodyne(vod_example) / f"{frame}.bin", calib=calib)[0].pred_instances_3d
         keep = want.scores_3d >= thr
         if frame == "00549":
             assert 0 < int(keep.sum()) < len(keep)  # the threshold removes some boxes, not all
@@ -151,6 +151,9 @@ def test_the_infer_tool_writes_every_output(checkpoint, vod_example, tmp_path):
 def test_the_infer_tool_names_a_bad_input(checkpoint, tmp_path):
     (tmp_path / "frame.ply").write_text("ply")
     proc = _infer_tool(DEMO_CONFIG, checkpoint, tmp_path / "frame.ply", "--out-dir", tmp_path / "out")
-    assert proc.returncode != 0 and "frame.ply: unknown point file extension '.ply'" in proc.stderr
+    # A diagnosed bad input: one line naming the file, exit code 2, no traceback (rgd3d_plugin.cli.errors).
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.strip().splitlines()[-1].startswith("error: ") and \
+        "frame.ply: unknown point file extension '.ply'" in proc.stderr.strip().splitlines()[-1]
     proc = _infer_tool(DEMO_CONFIG, tmp_path / "none.pth", tmp_path / "frame.ply", "--out-dir", tmp_path / "out")
     assert proc.returncode == 2 and "checkpoint" in proc.stderr and "none.pth does not exist" in proc.stderr

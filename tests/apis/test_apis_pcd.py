@@ -107,6 +107,36 @@ def test_malformed_files_name_the_file_and_the_problem(tmp_path, body, message):
         read_pcd(str(path))
 
 
+_XYZ = _header(("x", "y", "z"), (4, 4, 4), "FFF", (1, 1, 1), 1, "binary")
+
+
+@pytest.mark.parametrize("body, message", [
+    # numpy alone would refuse these with its own words ("dtype size in bytes must fit into a C int", ...).
+    (_XYZ.replace("COUNT 1 1 1", "COUNT 1 1 1000000000000"),
+     r"one point 4000000000008 bytes or more \(field 'z' has COUNT 1000000000000\); at most 1048576"),
+    (_XYZ.replace("COUNT 1 1 1", "COUNT 1 1 300000"), r"one point 1200008 bytes or more"),
+    (_XYZ.replace("COUNT 1 1 1", "COUNT 1 1 0"), r"field 'z' has SIZE '4' and COUNT '0': both must be positive"),
+    (_XYZ.replace("COUNT 1 1 1", "COUNT 1 1 -2"), r"field 'z' has SIZE '4' and COUNT '-2'"),
+    (_XYZ.replace("SIZE 4 4 4", "SIZE 4 4 4.5"), r"field 'z' has SIZE '4.5' and COUNT '1'"),
+    (_XYZ.replace("SIZE 4 4 4", "SIZE 4 4 99999999999999999999"), r"field 'z' has TYPE F with SIZE 9+"),
+    (_XYZ.replace("TYPE F F F", "TYPE F F Q"), r"field 'z' has TYPE Q with SIZE 4, which PCD does not define"),
+    (_XYZ.replace("FIELDS x y z", "FIELDS").replace("SIZE 4 4 4", "SIZE").replace("TYPE F F F", "TYPE")
+     .replace("COUNT 1 1 1", "COUNT"), r"FIELDS names no field"),
+    (_XYZ.replace("WIDTH 1", "WIDTH -1"), r"PCD header WIDTH must be one non-negative integer, got \['-1'\]"),
+    (_XYZ.replace("HEIGHT 1", "HEIGHT 1 2"), r"PCD header HEIGHT must be one non-negative integer"),
+    (_XYZ.replace("WIDTH 1\n", ""), r"PCD header WIDTH must be one non-negative integer, got None"),
+    (_XYZ.replace("TYPE F F F\n", ""), r"PCD header has no TYPE line"),
+    (_XYZ.replace("DATA binary", "DATA"), r"PCD DATA must be 'ascii' or 'binary', got ''"),
+    (_XYZ.replace("WIDTH 1", "WIDTH 1000000000000").replace("POINTS 1", "POINTS 1000000000000"),
+     r"binary PCD data holds 0 bytes, but 1000000000000 points of 12 bytes need 12000000000000"),
+])
+def test_every_malformed_header_names_the_file(tmp_path, body, message):
+    path = tmp_path / "bad.pcd"
+    path.write_text(body)
+    with pytest.raises(ValueError, match=r"bad\.pcd: .*" + message):
+        read_pcd(str(path))
+
+
 def test_a_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"point file not found: .*nope\.pcd"):
         read_pcd(str(tmp_path / "nope.pcd"))

@@ -95,8 +95,10 @@ def _sample_frames(root):
 
 
 @pytest.mark.parametrize("which", ["vod", "tj4d"])
-def test_camera_radar_camera_round_trip_on_sample_labels(which, vod_example, tj4d_sample):
-    root = vod_example / "radar" / "training" if which == "vod" else tj4d_sample / "training"
+def test_camera_radar_camera_round_trip_on_sample_labels(which, request):
+    # Only the fixture of `which`: a missing folder of the other dataset must not skip this one.
+    root = (request.getfixturevalue("vod_example") / "radar" / "training" if which == "vod"
+            else request.getfixturevalue("tj4d_sample") / "training")
     frames = list(_sample_frames(str(root)))
     assert len(frames) == (3 if which == "vod" else 41)
     for annos, calib in frames:

@@ -19,18 +19,38 @@ from dataset_helpers import ground_truth_as_predictions
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "_base_" / "datasets"
 
 
+# One fixture per dataset, so that a missing sample folder skips only the tests of its own dataset.
 @pytest.fixture(scope="module")
-def prepared(tmp_path_factory, vod_example, tj4d_sample):
-    out = tmp_path_factory.mktemp("prepared")
-    create_infos(vod_layout(str(vod_example), 1), str(out / "vod"), progress=False)
-    create_infos(tj4d_layout(str(tj4d_sample)), str(out / "tj4d"), progress=False)
+def prepared_vod(tmp_path_factory, vod_example):
+    """The info files of the real VoD frames (1 scan)."""
+    out = tmp_path_factory.mktemp("prepared_vod")
+    create_infos(vod_layout(str(vod_example), 1), str(out), progress=False)
     return out
+
+
+@pytest.fixture(scope="module")
+def prepared_tj4d(tmp_path_factory, tj4d_sample):
+    """The info files of the real TJ4D frames."""
+    out = tmp_path_factory.mktemp("prepared_tj4d")
+    create_infos(tj4d_layout(str(tj4d_sample)), str(out), progress=False)
+    return out
+
+
+def _prepared(request, which):
+    """The prepared folder of `which` ('vod' or 'tj4d'), asking only for that dataset's fixture."""
+    return request.getfixturevalue(f"prepared_{which}")
+
+
+def _training_dir(request, which):
+    """The real frames' training/ folder of `which`."""
+    return (request.getfixturevalue("vod_example") / "radar" if which == "vod"
+            else request.getfixturevalue("tj4d_sample")) / "training"
 
 
 def _build(which, prepared, loader="train_dataloader", **overrides):
     cfg = Config.fromfile(str(CONFIGS / f"{which}.py"))
     dataset = cfg[loader].dataset
-    dataset.update(data_root=str(prepared / which),
+    dataset.update(data_root=str(prepared),
                    ann_file="vod_radar_infos_full.pkl" if which == "vod" else "tj4d_infos_full.pkl")
     dataset.update(overrides)
     return DATASETS.build(dataset)
@@ -42,9 +62,9 @@ def _label_counts(label_file):
 
 
 @pytest.mark.parametrize("which", ["vod", "tj4d"])
-def test_per_frame_counts_per_class_match_the_label_files(which, prepared, vod_example, tj4d_sample):
-    dataset = _build(which, prepared)
-    label_dir = (vod_example / "radar" if which == "vod" else tj4d_sample) / "training" / "label_2"
+def test_per_frame_counts_per_class_match_the_label_files(which, request):
+    dataset = _build(which, _prepared(request, which))
+    label_dir = _training_dir(request, which) / "label_2"
     classes = dataset.metainfo["classes"]
     assert len(dataset) == (3 if which == "vod" else 41)
     for i in range(len(dataset)):
@@ -57,54 +77,57 @@ def test_per_frame_counts_per_class_match_the_label_files(which, prepared, vod_e
         assert (labels == -1).sum() == others  # unknown class names kept as -1, no error
 
 
-def test_vod_counts_by_hand(prepared):
+def test_vod_counts_by_hand(prepared_vod):
     # counted by reading the three label files: (Car, Pedestrian, Cyclist)
     expected = {"00549": (0, 3, 3), "01047": (1, 6, 4), "01201": (0, 7, 1)}
-    dataset = _build("vod", prepared)
+    dataset = _build("vod", prepared_vod)
     for i in range(3):
         info = dataset.get_data_info(i)
         assert tuple((info["ann_info"]["gt_labels_3d"] == k).sum() for k in range(3)) == expected[info["sample_idx"]]
 
 
-def test_one_box_by_hand_in_each_dataset(prepared):
+def test_one_vod_box_by_hand(prepared_vod):
     # VoD 00549, 5th line: Pedestrian, h w l = 1.6078 0.5632 0.7861, camera (-4.7462, 3.2379, 20.8294), ry -3.1461.
     # Radar = Tr^-1 (p - t) with Tr from calib/00549.txt, worked out as R^T (p - t): (19.5802, 4.5252, -0.2038);
     # yaw = -ry - pi/2 = 1.5753.
-    info = _build("vod", prepared).get_data_info(0)
+    info = _build("vod", prepared_vod).get_data_info(0)
     assert info["sample_idx"] == "00549" and info["ann_info"]["gt_names"][4] == "Pedestrian"
     np.testing.assert_allclose(info["ann_info"]["gt_bboxes_3d"][4],
                                [19.5802, 4.5252, -0.2038, 0.7861, 0.5632, 1.6078, 1.5753], atol=2e-4)
+
+
+def test_one_tj4d_box_by_hand(prepared_tj4d):
     # TJ4D 070070, 1st line: Car, h w l = 1.4873 1.8656 4.7477, camera (-4.3089, 0.3502, 44.2375),
     # ry -1.4645: radar (41.2871, 4.8637, -1.4602), yaw = 1.4645 - pi/2 = -0.1063.
-    info = _build("tj4d", prepared).get_data_info(0)
+    info = _build("tj4d", prepared_tj4d).get_data_info(0)
     assert info["sample_idx"] == "070070"
     np.testing.assert_allclose(info["ann_info"]["gt_bboxes_3d"][0],
                                [41.2871, 4.8637, -1.4602, 4.7477, 1.8656, 1.4873, -0.1063], atol=2e-4)
 
 
-def test_boxes_hold_the_measured_share_of_points(prepared, vod_example, tj4d_sample):
+@pytest.mark.parametrize("which, nf, share", [("vod", 7, 0.22), ("tj4d", 8, 0.02)])
+def test_boxes_hold_the_measured_share_of_points(which, nf, share, request):
     # ../shared/data/README.md measured 0.22 (VoD) and 0.02 (TJ4D) of the in-range, uncropped points
     # inside a labelled box: our conversion and points_in_boxes reproduce them.
-    for which, nf, share in (("vod", 7, 0.22), ("tj4d", 8, 0.02)):
-        dataset = _build(which, prepared)
-        velodyne = (vod_example / "radar" if which == "vod" else tj4d_sample) / "training" / "velodyne"
-        pcr = next(t.pcr for t in dataset.pipeline.transforms if type(t).__name__ == "PointsRangeFilter")
-        inside = total = 0
-        for i in range(len(dataset)):
-            info = dataset.get_data_info(i)
-            points = np.fromfile(velodyne / f"{info['sample_idx']}.bin", np.float32).reshape(-1, nf)
-            points = points[np.all((points[:, :3] > pcr[:3]) & (points[:, :3] < pcr[3:]), axis=1)]
-            inside += points_in_boxes(points.astype(np.float64), info["ann_info"]["gt_bboxes_3d"].astype(np.float64)
-                                      ).any(axis=1).sum()
-            total += len(points)
-        assert inside / total == pytest.approx(share, abs=0.005)
+    dataset = _build(which, _prepared(request, which))
+    velodyne = _training_dir(request, which) / "velodyne"
+    pcr = next(t.pcr for t in dataset.pipeline.transforms if type(t).__name__ == "PointsRangeFilter")
+    inside = total = 0
+    for i in range(len(dataset)):
+        info = dataset.get_data_info(i)
+        points = np.fromfile(velodyne / f"{info['sample_idx']}.bin", np.float32).reshape(-1, nf)
+        points = points[np.all((points[:, :3] > pcr[:3]) & (points[:, :3] < pcr[3:]), axis=1)]
+        inside += points_in_boxes(points.astype(np.float64), info["ann_info"]["gt_bboxes_3d"].astype(np.float64)
+                                  ).any(axis=1).sum()
+        total += len(points)
+    assert inside / total == pytest.approx(share, abs=0.005)
 
 
 @pytest.mark.parametrize("which", ["vod", "tj4d"])
-def test_train_samples_follow_the_contract(which, prepared):
+def test_train_samples_follow_the_contract(which, request):
     torch.manual_seed(0)
     np.random.seed(0)
-    dataset = _build(which, prepared)
+    dataset = _build(which, _prepared(request, which))
     num_feats = 7 if which == "vod" else 8
     pcr = [0, -25.6, -3, 51.2, 25.6, 2] if which == "vod" else [0, -39.68, -4, 69.12, 39.68, 2]
     for i in range(len(dataset)):
@@ -126,9 +149,9 @@ def test_train_samples_follow_the_contract(which, prepared):
 
 
 @pytest.mark.parametrize("which", ["vod", "tj4d"])
-def test_val_samples_carry_eval_ann_info(which, prepared, vod_example, tj4d_sample):
-    dataset = _build(which, prepared, loader="val_dataloader")
-    label_dir = (vod_example / "radar" if which == "vod" else tj4d_sample) / "training" / "label_2"
+def test_val_samples_carry_eval_ann_info(which, request):
+    dataset = _build(which, _prepared(request, which), loader="val_dataloader")
+    label_dir = _training_dir(request, which) / "label_2"
     first, again = dataset[0], dataset[0]
     torch.testing.assert_close(first["inputs"]["points"], again["inputs"]["points"])  # no randomness
     meta = first["data_samples"].metainfo
@@ -138,16 +161,16 @@ def test_val_samples_carry_eval_ann_info(which, prepared, vod_example, tj4d_samp
     assert meta["image_shape"] == ((1216, 1936) if which == "vod" else (960, 1280))
 
 
-def test_tj4d_duplicates_merged_in_both_pipelines(prepared):
+def test_tj4d_duplicates_merged_in_both_pipelines(prepared_tj4d):
     for loader in ("train_dataloader", "val_dataloader"):
-        points = _build("tj4d", prepared, loader=loader)[0]["inputs"]["points"].numpy()
+        points = _build("tj4d", prepared_tj4d, loader=loader)[0]["inputs"]["points"].numpy()
         keys = np.round(points[:, :3].astype(np.float64) / 1e-4)
         assert len(np.unique(keys, axis=0)) == len(keys)
 
 
-def test_empty_ground_truth_resampled_in_training(prepared):
+def test_empty_ground_truth_resampled_in_training(prepared_vod):
     # Only 01047 has a Car: with classes=['Car'] every training draw ends on 01047.
-    dataset = _build("vod", prepared, metainfo=dict(classes=["Car"]),
+    dataset = _build("vod", prepared_vod, metainfo=dict(classes=["Car"]),
                      pipeline=[dict(type="LoadPointsFromFile", load_dim=7, use_dim=7),
                                dict(type="LoadAnnotations3D"), dict(type="ObjectNameFilter", classes=["Car"]),
                                dict(type="Pack3DDetInputs")])
@@ -157,22 +180,22 @@ def test_empty_ground_truth_resampled_in_training(prepared):
     assert dataset[0]["data_samples"].metainfo["sample_idx"] == "00549"
 
 
-def test_info_file_errors(prepared, tmp_path):
+def test_info_file_errors(prepared_vod, tmp_path):
     moved = tmp_path / "elsewhere"
     moved.mkdir()
-    shutil.copy(prepared / "vod" / "vod_radar_infos_full.pkl", moved)
+    shutil.copy(prepared_vod / "vod_radar_infos_full.pkl", moved)
     with pytest.raises(FileNotFoundError, match=r"vod_radar_infos_full\.pkl: 3 of 3 point files are missing under "
                                                 r"data_root '.*elsewhere' \(first: .*00549\.bin\); the info file "
                                                 r"was made from '.*vod_example'"):
-        _build("vod", prepared, data_root=str(moved))
+        _build("vod", prepared_vod, data_root=str(moved))
     with pytest.raises(ValueError, match=r"made for dataset 'vod', but TJ4DDataset reads 'tj4d'"):
-        _build("tj4d", prepared, data_root=str(prepared / "vod"), ann_file="vod_radar_infos_full.pkl")
+        _build("tj4d", prepared_vod, ann_file="vod_radar_infos_full.pkl")
     with pytest.raises(FileNotFoundError, match=r"info file not found: .*nope\.pkl \(create it with"):
-        _build("vod", prepared, ann_file="nope.pkl")
+        _build("vod", prepared_vod, ann_file="nope.pkl")
 
 
 @pytest.mark.parametrize("which", ["vod", "tj4d"])
-def test_config_loaders_build_and_collate(which, prepared):
+def test_config_loaders_build_and_collate(which, request):
     from mmengine.registry import DefaultScope
     from mmengine.runner import Runner
     cfg = Config.fromfile(str(CONFIGS / f"{which}.py"))
@@ -183,18 +206,18 @@ def test_config_loaders_build_and_collate(which, prepared):
     assert type(METRICS.build(cfg.val_evaluator)).__name__ == cfg.val_evaluator.type
     with DefaultScope.overwrite_default_scope("rgd3d_plugin"):
         for key in ("train_dataloader", "val_dataloader"):
-            cfg[key].dataset.update(data_root=str(prepared / which), ann_file=ann_file)
+            cfg[key].dataset.update(data_root=str(_prepared(request, which)), ann_file=ann_file)
             batch = next(iter(Runner.build_dataloader(cfg[key], seed=0)))
             expected = min(cfg[key].batch_size, 3 if which == "vod" else 41)
             assert len(batch["inputs"]["points"]) == len(batch["data_samples"]) == expected
 
 
-def test_metric_on_converted_ground_truth_equals_raw_ground_truth(prepared):
+def test_metric_on_converted_ground_truth_equals_raw_ground_truth(prepared_vod):
     # Radar-frame GT -> radar_boxes_to_kitti_annos -> VoDMetric must score exactly as the raw label
     # lines used as detections: the dataset -> metric contract and the inverse conversion hold.
     from rgd3d_plugin.evaluation.kitti_eval import kitti_eval
     from rgd3d_plugin.registry import METRICS
-    dataset = _build("vod", prepared, loader="val_dataloader")
+    dataset = _build("vod", prepared_vod, loader="val_dataloader")
     metric = METRICS.build(dict(type="VoDMetric"))
     metric.dataset_meta = dataset.metainfo
     metric.process({}, ground_truth_as_predictions(dataset))
@@ -210,9 +233,9 @@ def test_metric_on_converted_ground_truth_equals_raw_ground_truth(prepared):
             assert scores[f"vod/{area}/{key}"] == pytest.approx(value), (area, key)
 
 
-def test_tj4d_metric_on_converted_ground_truth_is_perfect(prepared):
+def test_tj4d_metric_on_converted_ground_truth_is_perfect(prepared_tj4d):
     from rgd3d_plugin.registry import METRICS
-    dataset = _build("tj4d", prepared, loader="val_dataloader")
+    dataset = _build("tj4d", prepared_tj4d, loader="val_dataloader")
     metric = METRICS.build(dict(type="TJ4DMetric"))
     metric.dataset_meta = dataset.metainfo
     metric.process({}, ground_truth_as_predictions(dataset))

@@ -236,3 +236,71 @@ def test_tj4d_train_pipeline_on_empty_single_and_large_frames(tmp_path, num_poin
     if num_points == 100_000:
         assert len(packed) > 90_000  # the range filter keeps most of them, duplicates are rare
     assert len(out["data_samples"].gt_instances_3d) == 1
+
+
+def _fov_loop(points, calib, height, width):
+    """The camera frustum test, one point at a time: pixel = P2 @ R0 @ Tr @ p, depth in (0.001, 100), inside."""
+    keep = []
+    for p in points[:, :3].astype(np.float64):
+        pix = calib["P2"] @ calib["R0_rect"] @ calib["Tr_velo_to_cam"] @ np.append(p, 1.0)
+        u, v, w = pix[0] / pix[2], pix[1] / pix[2], pix[2]
+        keep.append(0.001 < w < 100 and 0 <= u <= width and 0 <= v <= height)
+    return np.array(keep)
+
+
+def test_camera_fov_filter_on_a_real_frame_keeps_the_frustum_and_non_finite_rows(vod_example):
+    from rgd3d_plugin.datasets.kitti_io import read_image_shape, read_points
+    from rgd3d_plugin.datasets.transforms import CameraFOVFilter
+
+    train = vod_example / "radar" / "training"
+    calib = read_calib(str(train / "calib" / "00549.txt"))
+    image_shape = read_image_shape(str(train / "image_2" / "00549.jpg"))
+    points = read_points(str(train / "velodyne" / "00549.bin"), 7)
+    nan_row = np.full((1, 7), np.nan, np.float32)
+    frame = np.concatenate([points, nan_row])
+    want = points[_fov_loop(points, calib, *image_shape)]
+    assert 0 < len(want) < len(points)
+    for transform, results in ((CameraFOVFilter(), dict(image_shape=image_shape)),
+                               (CameraFOVFilter(image_shape=image_shape), dict())):
+        out = transform(dict(results, points=frame, calib=calib, lidar_path="00549.bin"))["points"]
+        np.testing.assert_array_equal(out[:-1], want)
+        assert np.isnan(out[-1]).all()  # left to the loader, which drops and counts it
+    with pytest.raises(ValueError, match=r"00549\.bin: CameraFOVFilter needs results\['calib'\]"):
+        CameraFOVFilter()(dict(points=points, image_shape=image_shape, lidar_path="00549.bin"))
+    with pytest.raises(ValueError, match=r"image_shape must be \(H, W\) with H, W > 0, got \(0, 5\)"):
+        CameraFOVFilter(image_shape=(0, 5))
+
+
+def test_load_points_from_dict_is_load_points_from_file_on_an_array(tmp_path):
+    from mmengine.registry import init_default_scope
+
+    from rgd3d_plugin.registry import TRANSFORMS
+
+    init_default_scope("rgd3d_plugin")
+    rng = np.random.default_rng(1)
+    points = (rng.normal(size=(40, 7)) * 10).astype(np.float32)
+    points[3, 4] = np.inf
+    write_points(str(tmp_path / "p.bin"), points)
+    args = dict(load_dim=7, use_dim=[0, 1, 2, 4], norm_mean=VOD_MEAN, norm_std=VOD_STD)
+    from_file = TRANSFORMS.build(dict(args, type="LoadPointsFromFile"))(dict(lidar_path=str(tmp_path / "p.bin")))
+    from_dict = TRANSFORMS.build(dict(args, type="LoadPointsFromDict"))(dict(points=points, lidar_path="p"))
+    assert from_dict["points"].shape == (39, 4) and from_dict["num_pts_feats"] == 4
+    np.testing.assert_array_equal(from_dict["points"], from_file["points"])
+
+
+def test_each_dataset_writes_its_facts_once_and_the_configs_agree(vod_example):
+    """The dataset classes' point columns and camera image shape against the configs and the real images."""
+    from mmengine.config import Config
+
+    from rgd3d_plugin.datasets import TJ4DDataset, VoDDataset
+    from rgd3d_plugin.datasets.kitti_io import read_image_shape
+    from rgd3d_plugin.registry import DATASETS
+
+    assert DATASETS.get("VoDDataset") is VoDDataset and DATASETS.get("TJ4DDataset") is TJ4DDataset
+    for name, dataset in (("vod", VoDDataset), ("tj4d", TJ4DDataset)):
+        cfg = Config.fromfile(str(CONFIGS / f"{name}.py"))
+        assert cfg.load_points.load_dim == len(dataset.POINT_FEATURES)
+        assert dataset.POINT_FEATURES[:3] == ("x", "y", "z")
+        assert tuple(cfg.class_names) == dataset.METAINFO["classes"]
+    for image in sorted((vod_example / "radar" / "training" / "image_2").glob("*.jpg")):
+        assert read_image_shape(str(image)) == VoDDataset.IMAGE_SHAPE == (1216, 1936)

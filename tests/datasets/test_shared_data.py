@@ -2,9 +2,12 @@
 import os
 import pathlib
 
-from rgd3d_plugin.datasets.synthetic.calibration import load_calibration
+from rgd3d_plugin.datasets.synthetic.calibration import fallback_calib_text
 from rgd3d_plugin.datasets.synthetic.profiles import get_profile
-from rgd3d_plugin.utils.shared_data import SHARED_DATA_ENV, shared_data_dir
+from rgd3d_plugin.runtime.shared_data import SHARED_DATA_ENV, shared_data_dir
+from rgd3d_plugin.testing.scripts import load_script
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 def test_default_is_beside_the_base_and_the_variable_wins(tmp_path, monkeypatch):
@@ -20,15 +23,17 @@ def test_default_is_beside_the_base_and_the_variable_wins(tmp_path, monkeypatch)
     assert shared_data_dir(base) == tmp_path / "shared" / "data"
 
 
-def test_synthetic_calibration_follows_the_variable(tmp_path, monkeypatch):
-    # The installed generator finds the calibration file through the same function, not a path of its own.
+def test_make_synthetic_copies_the_calibration_of_the_shared_folder(tmp_path, monkeypatch):
+    # The tool finds the calibration file through the same function; the generator looks for no folder.
     profile = get_profile("vod")
+    typed = fallback_calib_text(profile).encode()
     fake = tmp_path / "mine" / profile.calib_sample
     fake.parent.mkdir(parents=True)
-    typed, _ = load_calibration(profile, shared_data=tmp_path / "absent")
     fake.write_bytes(typed.replace(b"P0: 1495.468642", b"P0: 1495.468643"))
-    monkeypatch.setenv(SHARED_DATA_ENV, str(tmp_path / "mine"))
-    content = load_calibration(profile)[0]
-    assert content == fake.read_bytes() and content != typed
-    monkeypatch.setenv(SHARED_DATA_ENV, str(tmp_path / "absent"))
-    assert load_calibration(profile)[0] == typed
+    tool = load_script(REPO / "tools" / "make_synthetic.py")
+    for folder, expected in (("mine", fake.read_bytes()), ("absent", typed)):
+        monkeypatch.setenv(SHARED_DATA_ENV, str(tmp_path / folder))
+        out = tmp_path / f"out_{folder}"
+        assert tool.main(["--format", "vod", "--out", str(out), "--frames", "1"]) == 0
+        assert (out / "radar/training/calib/00000.txt").read_bytes() == expected
+    assert expected != fake.read_bytes()

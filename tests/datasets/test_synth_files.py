@@ -54,18 +54,28 @@ def test_tj4d_layout_as_shipped(tj4d):
     assert (tj4d / "ImageSets" / "test.txt").read_text().split() == ids[5:]
 
 
-def test_calibration_is_the_real_file(vod5, tj4d, shared_data):
-    real_vod = (shared_data / "vod_example/radar/training/calib/00549.txt").read_bytes()
-    real_tj4d = (shared_data / "tj4d_sample/training/calib/070070.txt").read_bytes()
-    assert (vod5 / "radar_5_scans/training/calib/00003.txt").read_bytes() == real_vod
-    assert (tj4d / "training/calib/000003.txt").read_bytes() == real_tj4d
+def test_calibration_is_the_given_file(shared_data, tmp_path):
+    real_vod = shared_data / "vod_example/radar/training/calib/00549.txt"
+    real_tj4d = shared_data / "tj4d_sample/training/calib/070070.txt"
+    generate_dataset("vod", tmp_path / "vod", 2, seed=1, radar_scans=5, calib_file=real_vod)
+    generate_dataset("tj4d", tmp_path / "tj4d", 2, seed=1, calib_file=str(real_tj4d))
+    assert (tmp_path / "vod/radar_5_scans/training/calib/00001.txt").read_bytes() == real_vod.read_bytes()
+    assert (tmp_path / "tj4d/training/calib/000001.txt").read_bytes() == real_tj4d.read_bytes()
+
+
+def test_calibration_defaults_to_the_typed_values_and_a_missing_file_is_named(vod5, tmp_path):
+    typed = fallback_calib_text(get_profile("vod")).encode()
+    assert (vod5 / "radar/training/calib/00003.txt").read_bytes() == typed
+    with pytest.raises(FileNotFoundError, match=r"calibration file not found: .*absent\.txt"):
+        generate_dataset("vod", tmp_path / "out", 1, seed=0, calib_file=tmp_path / "absent.txt")
+    assert not (tmp_path / "out").exists()  # refused before anything is written
 
 
 @pytest.mark.parametrize("fmt, sample", [("vod", "vod_example/radar/training/calib/00549.txt"),
                                          ("tj4d", "tj4d_sample/training/calib/070070.txt")])
 def test_typed_fallback_calibration_equals_the_real_file(fmt, sample, shared_data, tmp_path):
     profile = get_profile(fmt)
-    text, calib = load_calibration(profile, shared_data=tmp_path / "absent")
+    text, calib = load_calibration(profile)
     assert text == fallback_calib_text(profile).encode()
     (tmp_path / "calib.txt").write_bytes(text)
     real = read_calib(str(shared_data / sample))

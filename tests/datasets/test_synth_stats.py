@@ -1,5 +1,6 @@
 """dev/synthetic_stats.py reproduces the figures ../shared/data/README.md states for the real frames."""
 import pathlib
+import re
 
 import numpy as np
 
@@ -13,7 +14,12 @@ def _tool():
     return load_script(REPO / "dev" / "synthetic_stats.py")
 
 
-def test_real_frame_figures_match_the_readme(vod_example, tj4d_sample):
+def _figures(cell: str):
+    """The numbers of an object cell ("median; p10 to p90; near / far; share (count)"), in that order."""
+    return [float(v) for v in re.findall(r"\d+(?:\.\d+)?", cell)]
+
+
+def test_real_vod_figures_match_the_readme(vod_example):
     tool = _tool()
     root = vod_example / "radar"
     per_frame, in_range, share, objects, rows = tool.frame_stats(root / "training", "vod",
@@ -24,12 +30,17 @@ def test_real_frame_figures_match_the_readme(vod_example, tj4d_sample):
     # README: points per Pedestrian 2; 0 to 5; 4 / 0; 0.31 (16)
     assert tool.object_cell(objects, "Pedestrian") == "2; 0 to 5; 4 / 0; 0.31 (16)"
     np.testing.assert_allclose(np.percentile(rows[:, 0], [5, 50, 95]), [-42, -14, 3], atol=0.5)  # RCS
-    per_frame, _, share, objects, rows = tool.frame_stats(tj4d_sample / "training", "tj4d",
-                                                          read_split(str(tj4d_sample / "ImageSets" / "full.txt")))
+
+
+def test_real_tj4d_figures_match_the_readme(tj4d_sample):
+    tool = _tool()
+    per_frame, _, share, objects, _ = tool.frame_stats(tj4d_sample / "training", "tj4d",
+                                                       read_split(str(tj4d_sample / "ImageSets" / "full.txt")))
     # README: 2,302 to 3,191 points (median 2,567), share 0.02, Car 4; 0 to 11; 8 / 2; 0.25 (152)
     assert (per_frame.min(), int(np.median(per_frame)), per_frame.max()) == (2302, 2567, 3191)
     assert round(share, 2) == 0.02
-    assert tool.object_cell(objects, "Car").startswith("4; 0 to 10.9; 8 / 2; 0.25 (152)")
+    median, p10, p90, near, far, empty, count = _figures(tool.object_cell(objects, "Car"))
+    assert [round(v) for v in (median, p10, p90, near, far, count)] == [4, 0, 11, 8, 2, 152] and empty == 0.25
 
 
 def test_table_has_one_column_per_set(vod_example):

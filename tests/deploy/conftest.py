@@ -31,7 +31,7 @@ def pillar_model_and_package(tmp_path_factory):
     head's maps is tested on their own (test_deploy_rewrite.py), and the trained demo package is compared
     with the original model."""
     from rgd3d_plugin.apis import init_detector
-    from rgd3d_plugin.apis.pipeline import config_test_pipeline
+    from rgd3d_plugin.apis.pipeline import FramePipeline
     from rgd3d_plugin.deploy.export import export_detector
     from rgd3d_plugin.deploy.preprocess import PointPreprocess
     from rgd3d_plugin.deploy.rewrite import rewrite_for_export
@@ -39,6 +39,6 @@ def pillar_model_and_package(tmp_path_factory):
     torch.manual_seed(0)
     model = init_detector(str(PILLAR_CONFIG))
     path = tmp_path_factory.mktemp("export") / "pillar_demo.pt2"
-    export_detector(model, PointPreprocess.from_pipeline(config_test_pipeline(model.cfg)), str(path),
-                    model.dataset_meta["classes"])
+    preprocess = PointPreprocess.from_transforms(FramePipeline(model.cfg, note_no_calib=False).transforms)
+    export_detector(model, preprocess, str(path), model.dataset_meta["classes"])
     return rewrite_for_export(model), path

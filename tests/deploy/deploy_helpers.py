@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 import torch
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
@@ -33,11 +32,12 @@ def raw_frame(path) -> torch.Tensor:
     return torch.from_numpy(np.fromfile(path, dtype=np.float32).reshape(-1, 7))
 
 
-def real_frames(shared_data):
-    folder = shared_data / "vod_example" / "radar" / "training" / "velodyne"
-    if not folder.is_dir():
-        pytest.skip(f"VoD sample frames not found at {folder}")
-    return [folder / f"{frame}.bin" for frame in REAL_FRAMES]
+def real_frames(vod_example):
+    """The point files of the three real VoD frames; `vod_example` is the fixture (it skips without them)."""
+    files = [vod_example / "radar" / "training" / "velodyne" / f"{frame}.bin" for frame in REAL_FRAMES]
+    missing = [str(f) for f in files if not f.is_file()]
+    assert not missing, f"the VoD sample folder lacks point files: {missing}"
+    return files
 
 
 def synthetic_frames(demo_dir, count=20):
@@ -94,6 +94,6 @@ def assert_parity(got, want, where):
 def eager(model, points):
     from rgd3d_plugin.apis import inference_detector
 
-    inst = inference_detector(model, points).pred_instances_3d
+    inst = inference_detector(model, points)[0].pred_instances_3d
     return inst.bboxes_3d, inst.scores_3d, inst.labels_3d
 

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from deploy_helpers import DEMO_CONFIG, run_tool
+from no_skip import skip_machine_lacks
 
 CLASSES = ("Car", "Pedestrian", "Cyclist")
 
@@ -32,7 +33,7 @@ def test_fp32_reproduces_the_test_tool_and_bf16_stays_within_half_a_point(demo_d
                 assert fp32[region][f"{cls}_{kind}"] == pytest.approx(metrics[f"vod/{region}/{cls}_{kind}"],
                                                                       abs=1e-9), (region, cls, kind)
     if not bf16_supported("cpu"):
-        pytest.skip("this CPU has no native bf16")
+        skip_machine_lacks("a CPU with native bf16 (the fp32 half of the test passed)")
     bf16 = _ap(demo_dir, demo_checkpoint, "bf16", tmp_path / "bf16")
     for region in ("entire_area", "roi"):
         for cls in CLASSES:

@@ -12,10 +12,11 @@ import torch
 from rgd3d_plugin.deploy import load
 
 from deploy_helpers import DEMO_CONFIG, REPO, assert_parity, eager, raw_frame, real_frames, synthetic_frames
+from no_skip import machine_has
 
 pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(shutil.which("cmake") is None or shutil.which("c++") is None,
-                                 reason="needs CMake and a C++ compiler")]
+              machine_has(shutil.which("cmake") is not None and shutil.which("c++") is not None,
+                          "CMake and a C++ compiler")]
 EXAMPLE = REPO / "examples" / "cpp_inference"
 
 
@@ -54,17 +55,24 @@ def _check(detect, package, model, frames):
         assert_parity(got, eager(model, raw_frame(frame)), f"{frame.name} (C++ vs eager)")
 
 
-def test_cpp_example_on_the_demo_package(detect, demo_package, demo_checkpoint, demo_dir, shared_data):
+@pytest.fixture(scope="module")
+def demo_model(demo_checkpoint):
     from rgd3d_plugin.apis import init_detector
 
-
-    model = init_detector(str(DEMO_CONFIG), str(demo_checkpoint))
-    _check(detect, demo_package[0], model, real_frames(shared_data) + synthetic_frames(demo_dir, 3))
+    return init_detector(str(DEMO_CONFIG), str(demo_checkpoint))
 
 
-def test_cpp_example_on_the_pillar_package(detect, pillar_model_and_package, shared_data):
+def test_cpp_example_on_the_demo_package_and_synthetic_frames(detect, demo_package, demo_model, demo_dir):
+    _check(detect, demo_package[0], demo_model, synthetic_frames(demo_dir, 3))
+
+
+def test_cpp_example_on_the_demo_package_and_the_real_frames(vod_example, detect, demo_package, demo_model):
+    _check(detect, demo_package[0], demo_model, real_frames(vod_example))
+
+
+def test_cpp_example_on_the_pillar_package(vod_example, detect, pillar_model_and_package):
     model, package = pillar_model_and_package
-    _check(detect, package, model, real_frames(shared_data))
+    _check(detect, package, model, real_frames(vod_example))
 
 
 def test_cpp_example_errors(detect, demo_package, tmp_path):

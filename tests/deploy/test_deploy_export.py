@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from rgd3d_plugin.apis import init_detector
-from rgd3d_plugin.apis.pipeline import config_test_pipeline
+from rgd3d_plugin.apis.pipeline import FramePipeline
 from rgd3d_plugin.deploy.export import example_points, export_program
 from rgd3d_plugin.deploy.graph import DetectorGraph
 from rgd3d_plugin.deploy.precision import to_bf16_convolutions
@@ -22,7 +22,7 @@ def _traced_and_eager(config, bf16=False):
     model = init_detector(str(REPO / config))
     if bf16:
         to_bf16_convolutions(model)
-    preprocess = PointPreprocess.from_pipeline(config_test_pipeline(model.cfg))
+    preprocess = PointPreprocess.from_transforms(FramePipeline(model.cfg, note_no_calib=False).transforms)
     graph = DetectorGraph(model).eval()
     frame = preprocess(example_points(preprocess, 400, seed=1))
     return export_program(graph, frame).module(), graph, frame
@@ -44,4 +44,5 @@ def test_bf16_detectors_export(config):
     traced, graph, frame = _traced_and_eager(config, bf16=True)
     for n in (len(frame), 57):
         got, want = traced(frame[:n]), graph(frame[:n])
+        assert len(got) == len(want) > 0, f"{config}, {n} points: {len(got)} outputs, eager {len(want)}"
         assert all(torch.equal(g, w) for g, w in zip(got, want)), f"{config}, {n} points"

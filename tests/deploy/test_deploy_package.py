@@ -13,6 +13,7 @@ from rgd3d_plugin.deploy import load
 
 from deploy_helpers import (DEMO_CONFIG, REPO, assert_parity, canonical, eager, raw_frame, real_frames, run_tool,
                             same_threads_env, synthetic_frames)
+from no_skip import skip_machine_lacks
 
 
 @pytest.fixture(scope="module")
@@ -36,35 +37,54 @@ def test_the_export_tool_reports_and_checks_the_package(demo_package):
     assert json.loads(runner.metadata["rgd3d.point_features"])[3] == "RCS"
 
 
-@pytest.mark.slow
-def test_demo_package_equals_eager_on_real_and_synthetic_frames(demo_package, demo_model, demo_dir, shared_data):
-    runner = load(str(demo_package[0]))
-    frames = real_frames(shared_data) + synthetic_frames(demo_dir)
+def _boxes_of_package_equal_to_eager(package, model, frames):
+    """Asserts parity of the package and eager on every point file of `frames`; returns the number of boxes."""
+    runner = load(str(package))
     boxes = 0
     for path in frames:
         points = raw_frame(path)
-        got, want = runner(points), eager(demo_model, points)
+        got, want = runner(points), eager(model, points)
         assert_parity(got, want, path.name)
         boxes += len(got[0])
+    return boxes
+
+
+@pytest.mark.slow
+def test_demo_package_equals_eager_on_synthetic_frames(demo_package, demo_model, demo_dir):
+    frames = synthetic_frames(demo_dir)
+    boxes = _boxes_of_package_equal_to_eager(demo_package[0], demo_model, frames)
     assert boxes > 10 * len(frames)  # the trained model detects: the comparison covers many boxes
 
 
 @pytest.mark.slow
-def test_pillar_package_equals_eager(pillar_model_and_package, shared_data):
+def test_demo_package_equals_eager_on_the_real_frames(vod_example, demo_package, demo_model):
+    assert _boxes_of_package_equal_to_eager(demo_package[0], demo_model, real_frames(vod_example)) > 0
+
+
+@pytest.mark.slow
+def test_pillar_package_equals_eager_on_random_frames(pillar_model_and_package):
     model, path = pillar_model_and_package
     runner = load(str(path))
     gen = torch.Generator().manual_seed(5)
     lo, extent = torch.tensor([0, -25.0, -3]), torch.tensor([50.0, 50, 4])
-    synthetic = [torch.cat([torch.rand(n, 3, generator=gen) * extent + lo, torch.randn(n, 4, generator=gen)], 1)
-                 for n in (30, 500)]
-    for i, points in enumerate([raw_frame(p) for p in real_frames(shared_data)] + synthetic):
-        assert_parity(runner(points), eager(model, points), f"frame {i}")
+    for n in (30, 500):
+        points = torch.cat([torch.rand(n, 3, generator=gen) * extent + lo, torch.randn(n, 4, generator=gen)], 1)
+        assert_parity(runner(points), eager(model, points), f"{n} random points")
 
 
 @pytest.mark.slow
-def test_frames_the_preprocessing_empties_or_dirties(demo_package, demo_model, shared_data):
+def test_pillar_package_equals_eager_on_the_real_frames(vod_example, pillar_model_and_package):
+    model, path = pillar_model_and_package
+    runner = load(str(path))
+    for frame in real_frames(vod_example):
+        points = raw_frame(frame)
+        assert_parity(runner(points), eager(model, points), frame.name)
+
+
+@pytest.mark.slow
+def test_frames_the_preprocessing_empties_or_dirties(vod_example, demo_package, demo_model):
     runner = load(str(demo_package[0]))
-    points = raw_frame(real_frames(shared_data)[0])
+    points = raw_frame(real_frames(vod_example)[0])
     for empty in (points[:0], points[:5] * torch.tensor([-1.0, 1, 1, 1, 1, 1, 1])):  # none, or all behind
         if len(empty):
             assert (empty[:, 0] < 0).all()
@@ -114,8 +134,8 @@ print(json.dumps(dict(boxes=boxes.tolist(), scores=scores.tolist(), labels=label
 
 
 @pytest.mark.slow
-def test_the_package_runs_where_mmengine_cannot_be_imported(demo_package, shared_data):
-    path = real_frames(shared_data)[1]
+def test_the_package_runs_where_mmengine_cannot_be_imported(vod_example, demo_package):
+    path = real_frames(vod_example)[1]
     env = same_threads_env(PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run([sys.executable, "-c", _NO_MMENGINE, str(demo_package[0]), str(path)], env=env,
                           capture_output=True, text=True, timeout=300, cwd=REPO)
@@ -129,19 +149,19 @@ def test_the_package_runs_where_mmengine_cannot_be_imported(demo_package, shared
 
 
 @pytest.mark.slow
-def test_a_bf16_package(demo_checkpoint, demo_model, shared_data, tmp_path):
+def test_a_bf16_package(vod_example, demo_checkpoint, demo_model, tmp_path):
     from rgd3d_plugin.apis import init_detector
     from rgd3d_plugin.deploy.precision import bf16_supported
 
     if not bf16_supported(torch.device("cpu")):
-        pytest.skip("this CPU has no native bf16 (the export falls back to fp32)")
+        skip_machine_lacks("a CPU with native bf16 (the export falls back to fp32)")
     path = tmp_path / "rgd3d_demo_bf16.pt2"
     stdout = run_tool("export.py", DEMO_CONFIG, demo_checkpoint, "--out", path, "--precision", "bf16")
     assert "MiB, bf16) in" in stdout
     runner = load(str(path))
     assert runner.precision == "bf16"
     bf16_model = init_detector(str(DEMO_CONFIG), str(demo_checkpoint), precision="bf16")
-    for frame in real_frames(shared_data):
+    for frame in real_frames(vod_example):
         points = raw_frame(frame)
         got, want, fp32 = runner(points), eager(bf16_model, points), eager(demo_model, points)
         assert got[0].dtype == torch.float32 and len(got[0]) > 0

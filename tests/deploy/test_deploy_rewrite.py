@@ -9,6 +9,7 @@ from rgd3d_plugin.deploy.precision import to_bf16_convolutions
 from rgd3d_plugin.deploy.rewrite import ProjectedConv2d, TapConv2d, rewrite_for_export
 
 from deploy_helpers import DEMO_CONFIG, PILLAR_CONFIG
+from no_skip import skip_machine_lacks
 
 
 @pytest.mark.parametrize("out_channels, bias", [(1, True), (2, True), (3, False), (8, True)])
@@ -78,7 +79,7 @@ def test_a_bf16_detector_only_changes_layout():
     from rgd3d_plugin.deploy.precision import bf16_supported
 
     if not bf16_supported(torch.device("cpu")):
-        pytest.skip("this CPU has no native bf16")
+        skip_machine_lacks("a CPU with native bf16")
     detector = to_bf16_convolutions(init_detector(str(DEMO_CONFIG)).eval())
     rewritten = rewrite_for_export(detector)
     assert not any(isinstance(m, (ProjectedConv2d, TapConv2d)) for m in rewritten.modules())

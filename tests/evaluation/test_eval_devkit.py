@@ -11,7 +11,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from rgd3d_plugin.evaluation import evaluate_kitti_folders, write_kitti_result
+from rgd3d_plugin.datasets.kitti_io import write_kitti_result
+from rgd3d_plugin.evaluation import evaluate_kitti_folders
 from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
 from rgd3d_plugin.testing.vod_devkit import run_vod_devkit
 

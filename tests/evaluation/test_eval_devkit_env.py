@@ -9,6 +9,8 @@ import pytest
 from rgd3d_plugin.testing.vod_devkit import (DEVKIT_PYTHON_ENV, DEVKIT_REQUIRED_ENV, find_devkit_python,
                                              run_vod_devkit)
 
+from no_skip import NO_SKIP_ENV
+
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
@@ -26,7 +28,8 @@ def test_a_missing_interpreter_is_named_with_the_setup_script(tmp_path):
 
 
 def _run_devkit_tests(tmp_path, **env):
-    run_env = {k: v for k, v in os.environ.items() if k != DEVKIT_REQUIRED_ENV}
+    # Neither CI switch of this run reaches the inner one: it must see the devkit's own skip.
+    run_env = {k: v for k, v in os.environ.items() if k not in (DEVKIT_REQUIRED_ENV, NO_SKIP_ENV)}
     run_env.update(env, **{DEVKIT_PYTHON_ENV: str(tmp_path / "absent" / "python")})
     return subprocess.run([sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider",
                            "tests/evaluation/test_eval_devkit.py"],

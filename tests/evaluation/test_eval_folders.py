@@ -6,7 +6,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval, write_kitti_result
+from rgd3d_plugin.datasets.kitti_io import write_kitti_result
+from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval
 from rgd3d_plugin.testing.scripts import load_script
 from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
 
@@ -118,8 +119,9 @@ def test_cli_prints_a_table_and_writes_json(folders, tmp_path, capsys, monkeypat
     ids.write_text("00000\n00001\n")
     flat = tool.main(["--protocol", "tj4d", str(gt_dir), str(dt_dir), "--frame-ids", str(ids)])
     assert flat == kitti_eval(gt[:2], dt[:2], protocol="tj4d")
-    # interrupted while writing the JSON: the previous file stays whole, a rerun writes the same
-    monkeypatch.setattr(json, "dump", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    # interrupted while making the JSON: the previous file stays whole, a rerun writes the same (an interrupt
+    # in the middle of the write itself: tests/runtime/test_atomic_write.py)
+    monkeypatch.setattr(json, "dumps", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
     with pytest.raises(KeyboardInterrupt):
         tool.main([str(gt_dir), str(dt_dir), "--json", str(out)])
     assert json.loads(out.read_text()) == result

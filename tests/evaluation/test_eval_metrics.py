@@ -116,3 +116,20 @@ def test_metric_errors_name_the_problem(vod_example):
     with pytest.raises(ValueError, match="pcd_limit_range must have 6 values"):
         VoDMetric(pcd_limit_range=[0, 1, 2])
     assert METRICS.build(dict(type="TJ4DMetric")).prefix == "tj4d"
+
+
+def test_the_metrics_default_ranges_are_class_constants_that_the_kitti_files_use():
+    """ref §19 / §24, typed in: the authors' post_center_range per dataset; apis reads the class constant."""
+    from mmengine.config import Config
+
+    from rgd3d_plugin.apis.results import kitti_limit_range
+
+    vod, tj4d = [-5.0, -30.6, -6.0, 56.2, 30.6, 5.0], [-5.0, -45.0, -7.0, 75.0, 45.0, 5.0]
+    assert VoDMetric().pcd_limit_range == list(VoDMetric.DEFAULT_PCD_LIMIT_RANGE) == vod
+    assert TJ4DMetric().pcd_limit_range == list(TJ4DMetric.DEFAULT_PCD_LIMIT_RANGE) == tj4d
+    assert VoDMetric.WRITES_KITTI_RESULT_FILES and TJ4DMetric.WRITES_KITTI_RESULT_FILES
+    pcr = [0, -25.6, -3, 51.2, 25.6, 2]
+    assert kitti_limit_range(Config(dict(test_evaluator=dict(type="TJ4DMetric"), point_cloud_range=pcr))) == tj4d
+    explicit = dict(type="VoDMetric", pcd_limit_range=[0, -1, -1, 1, 1, 1])
+    assert kitti_limit_range(Config(dict(test_evaluator=explicit, point_cloud_range=pcr))) == [0, -1, -1, 1, 1, 1]
+    assert kitti_limit_range(Config(dict(test_evaluator=dict(type="Nope"), point_cloud_range=pcr))) == pcr

@@ -12,7 +12,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from rgd3d_plugin.evaluation import TJ4DMetric, evaluate_kitti_folders, kitti_eval, write_kitti_result
+from rgd3d_plugin.datasets.kitti_io import write_kitti_result
+from rgd3d_plugin.evaluation import TJ4DMetric, evaluate_kitti_folders, kitti_eval
 from rgd3d_plugin.testing.scripts import load_script
 
 REPO = pathlib.Path(__file__).resolve().parents[2]

@@ -2,14 +2,13 @@
 
 They run in the separate environment made by tools/setup_mmdet3d_env.sh
 (`.mmdet3d-venv/bin/python -m pytest tests/interop`); in the project's .venv, every test that needs mmdet3d
-skips and says so. With RGD3D_NO_SKIP=1 (CI) a skip is a failure: CI must prove the tests ran.
+skips and says so. With RGD3D_NO_SKIP=1 (CI) a skip is a failure (tests/no_skip.py, loaded by tests/conftest.py):
+CI must prove the tests ran.
 """
 import os
 
 import pytest
 import torch
-
-from rgd3d_plugin.testing.no_skip import pytest_runtest_makereport  # noqa: F401 (a pytest hook)
 
 # mmdet3d's KITTI metric computes rotated IoUs with numba.cuda kernels; without a GPU numba's simulator runs
 # them on the CPU. Read when numba.cuda is first imported, so it is set before any test imports mmdet3d.

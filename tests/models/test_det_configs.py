@@ -17,22 +17,22 @@ TOP_LEVEL = sorted(str(p.relative_to(CONFIGS)) for p in CONFIGS.rglob("*.py") if
 
 
 def _load(path):
-    try:
-        return Config.fromfile(str(path))
-    except FileNotFoundError as err:  # a base owned by another engineer that has not landed yet
-        pytest.skip(f"{path.name}: a _base_ file is missing ({err})")
+    """The config at `path`; a missing `_base_` file raises FileNotFoundError, which fails the test."""
+    return Config.fromfile(str(path))
 
 
 @functools.lru_cache(maxsize=None)
-def _built(name):
-    return MODELS.build(Config.fromfile(str(CONFIGS / name)).model)
-
-
 def _build(name):
-    try:
-        return _built(name)
-    except FileNotFoundError as err:  # a base owned by another engineer that has not landed yet
-        pytest.skip(f"{name}: a _base_ file is missing ({err})")
+    """The model of the config `name` (relative to configs/), built once per session."""
+    return MODELS.build(_load(CONFIGS / name).model)
+
+
+def test_a_missing_base_file_fails_the_load(tmp_path):
+    """A config whose `_base_` file is absent must fail these tests, not skip them."""
+    config = tmp_path / "orphan.py"
+    config.write_text("_base_ = ['./not_there.py']\n")
+    with pytest.raises(FileNotFoundError):
+        _load(config)
 
 
 @pytest.mark.parametrize("name", TOP_LEVEL)

@@ -7,7 +7,6 @@ import pytest
 import torch
 
 from rgd3d_plugin.models.heads import center_head
-from rgd3d_plugin.models.losses import box_gaussian_kl, gaussian_focal_loss
 from rgd3d_plugin.registry import MODELS
 
 from det_helpers import make_sample, random_points, tiny_model_cfg
@@ -81,6 +80,29 @@ def test_head_prediction_z_bottom_and_labels():
     torch.testing.assert_close(res.bboxes_3d[0], torch.tensor([x, y, 0.25 - 0.75, 4.0, 2.0, 1.5, math.pi / 2]))
 
 
+def _focal_sum(p, t):
+    """The Gaussian focal loss summed over a heatmap, from its definition (alpha 2, gamma 4; CenterPoint):
+    -(1 - p)^2 log p at the peaks (t == 1), -(1 - t)^4 p^2 log(1 - p) everywhere."""
+    peaks = t == 1
+    return -((1 - p[peaks]) ** 2 * p[peaks].log()).sum() - ((1 - t) ** 4 * p ** 2 * (1 - p).log()).sum()
+
+
+def _box_gaussian(box, a):
+    """A box [7] (x, y, z, dx, dy, dz, yaw) as N(mu, Sigma): mu its centre, Sigma = R diag(size / 2a)^2 R^T."""
+    c, s = box[6].cos(), box[6].sin()
+    zero, one = torch.zeros_like(c), torch.ones_like(c)
+    rot = torch.stack([torch.stack([c, -s, zero]), torch.stack([s, c, zero]), torch.stack([zero, zero, one])])
+    return box[:3], rot @ torch.diag((box[3:6] / (2 * a)) ** 2) @ rot.T
+
+
+def _gaussian_kl(pred, target, a):
+    """KL(N_pred || N_target) of two boxes [7], from the closed form for two multivariate normals."""
+    (mu_p, cov_p), (mu_t, cov_t) = _box_gaussian(pred, a), _box_gaussian(target, a)
+    inv_t = torch.linalg.inv(cov_t)
+    d = mu_p - mu_t
+    return 0.5 * (d @ inv_t @ d + torch.trace(inv_t @ cov_p) + torch.logdet(cov_t) - torch.logdet(cov_p) - 3)
+
+
 def test_head_losses_match_independent_computation():
     model = build()
     head = model.pts_bbox_head
@@ -93,9 +115,9 @@ def test_head_losses_match_independent_computation():
     for t, (pred, tgt) in enumerate(zip(preds, targets)):
         heat = pred["heatmap"].sigmoid().clamp(1e-4, 1 - 1e-4)
         n_peaks = max(int(tgt.heatmap.eq(1).sum()), 1)
-        ref_heat = gaussian_focal_loss(heat, tgt.heatmap.double()).sum() / n_peaks
+        ref_heat = _focal_sum(heat, tgt.heatmap.double()) / n_peaks
         assert losses[f"task{t}.loss_heatmap"].item() == pytest.approx(ref_heat.item(), rel=1e-5)
-        l1, kls, labels = 0.0, [], []
+        l1, kls = 0.0, []
         for fi in range(2):
             for k in torch.nonzero(tgt.mask[fi]).view(-1).tolist():
                 cell = int(tgt.ind[fi, k])
@@ -107,12 +129,11 @@ def test_head_losses_match_independent_computation():
                 def box(c):
                     return torch.stack([(x + c[0]) * 0.32, (y + c[1]) * 0.32 - 5.12, c[2], c[3].exp(), c[4].exp(),
                                         c[5].exp(), torch.atan2(c[6], c[7])])
-                kls.append(box_gaussian_kl(box(code).view(1, 7), box(target).view(1, 7),
-                                           a=[3.0, 1.0, 1.0][int(tgt.labels[fi, k])]))
+                kls.append(_gaussian_kl(box(code), box(target), a=[3.0, 1.0, 1.0][int(tgt.labels[fi, k])]))
         n_pos = int(tgt.mask.sum())
         assert n_pos == (1 if t == 0 else 2)
         assert losses[f"task{t}.loss_bbox"].item() == pytest.approx(0.25 * l1 / (n_pos + 1e-4), rel=1e-5)
-        assert losses[f"task{t}.loss_gaussian"].item() == pytest.approx(torch.cat(kls).mean().item(), rel=1e-5)
+        assert losses[f"task{t}.loss_gaussian"].item() == pytest.approx(torch.stack(kls).mean().item(), rel=1e-5)
 
 
 def test_bgl_cell_unit_option_scales_xy_offsets():

@@ -2,6 +2,7 @@
 their state dicts have mmdet3d's layout (strict loading), velocity works, and nested parts are ours even
 inside another package's default scope."""
 import copy
+import math
 
 import pytest
 import torch
@@ -14,6 +15,7 @@ from rgd3d_plugin.models.losses import GaussianFocalLoss, L1Loss
 from rgd3d_plugin.registry import MODELS
 from rgd3d_plugin.structures import Det3DDataSample
 
+from mmdet3d_argument_effects import EFFECTS
 from mmdet3d_configs import (POINTPILLARS_PARTS, center_head_layout, centerpoint_pillar, detector_layout,
                              pfn_layout, second_fpn_layout, second_layout)
 
@@ -47,11 +49,60 @@ def test_mmdet3d_weights_load_strictly_and_predict(centerpoint):
     model.load_state_dict(weights, strict=True)
     model.eval()
     points = torch.cat([torch.rand(300, 3, generator=gen) * 40 - 20, torch.rand(300, 2, generator=gen)], 1)
+    maps = []
+    model.pts_bbox_head.register_forward_hook(lambda module, args, out: maps.append(out))
     with torch.no_grad():
         (sample,) = model(**model.data_preprocessor(dict(inputs=dict(points=[points]),
                                                          data_samples=[Det3DDataSample()])), mode="predict")
     pred = sample.pred_instances_3d
     assert pred.bboxes_3d.shape[1] == 9 and pred.bboxes_3d.shape[0] == pred.scores_3d.shape[0] > 0
+    (task_maps,) = maps
+    head_cfg = centerpoint_pillar()["pts_bbox_head"]
+    errors = decoding_errors(pred, task_maps, head_cfg)
+    # The head decodes in float32: a centre (|x| < 62 m) is a cell index times 0.8 m plus a 51.2 m offset, a
+    # few roundings of 4e-6 m each (measured: 6.6e-6 m); a size (< 2 m) is one exp, a yaw one atan2, each a
+    # few ulp (measured: 6e-8 m, 1.2e-7 rad); the velocity is copied. A box decoded one cell off is 0.8 m off.
+    assert errors["centre"] <= 2e-5 and errors["size"] <= 1e-6 and errors["yaw"] <= 1e-6, errors
+    assert errors["velocity"] == 0, errors
+    # The comparison can fail: reading the two channels of reg, rot or vel the other way round (x for y, sine
+    # for cosine) puts the errors far beyond those bounds.
+    for branch, name, bound in (("reg", "centre", 1e-2), ("rot", "yaw", 1e-2), ("vel", "velocity", 1e-2)):
+        swapped = [dict(m, **{branch: m[branch].flip(1)}) for m in task_maps]
+        assert decoding_errors(pred, swapped, head_cfg)[name] > bound, branch
+
+
+def decoding_errors(pred, task_maps, head_cfg):
+    """Each predicted box against the box decoded in float64, from its definition, at the heatmap cell of its
+    class whose score it carries (the nearest box among cells of an equal score): centre (x, y) = (cell +
+    reg) * out_size_factor * voxel_size + pc_range, z = height - dz / 2 (boxes are bottom-centred),
+    (dx, dy, dz) = exp(dim), yaw = atan2(rot_sin, rot_cos) in [-pi, pi), (vx, vy) = vel at the cell.
+
+    Returns:
+        The largest error of the centres (m), sizes (m), yaws (rad) and velocities (m/s) over the boxes.
+    """
+    coder = head_cfg["bbox_coder"]
+    cell = [coder["out_size_factor"] * v for v in coder["voxel_size"]]
+    owners = [(t, c) for t, task in enumerate(head_cfg["tasks"]) for c in range(task["num_class"])]
+    maps = [{k: v[0].double() for k, v in task.items()} for task in task_maps]
+    scores = [m["heatmap"].sigmoid() for m in maps]
+    worst = dict(centre=0.0, size=0.0, yaw=0.0, velocity=0.0)
+    for box, score, label in zip(pred.bboxes_3d.double(), pred.scores_3d.double(), pred.labels_3d.tolist()):
+        t, c = owners[label]
+        m = maps[t]
+        ys, xs = torch.nonzero((scores[t][c] - score).abs() <= 1e-6, as_tuple=True)
+        assert len(ys), f"no cell of class {label} scores {float(score)}"
+        reg, hei, dim, rot, vel = (m[k][:, ys, xs] for k in ("reg", "height", "dim", "rot", "vel"))
+        size = dim.exp()
+        want = torch.stack([(xs + reg[0]) * cell[0] + coder["pc_range"][0],
+                            (ys + reg[1]) * cell[1] + coder["pc_range"][1], hei[0] - size[2] / 2, *size,
+                            torch.remainder(torch.atan2(rot[0], rot[1]) + math.pi, 2 * math.pi) - math.pi,
+                            *vel], dim=1)
+        best = int((want - box).abs().amax(dim=1).argmin())
+        err = (want[best] - box).abs()
+        for name, cols in (("centre", slice(0, 3)), ("size", slice(3, 6)), ("yaw", slice(6, 7)),
+                           ("velocity", slice(7, 9))):
+            worst[name] = max(worst[name], float(err[cols].max()))
+    return worst
 
 
 @pytest.mark.parametrize("nms_type", ["circle", pytest.param("rotate", marks=pytest.mark.slow)])
@@ -209,7 +260,60 @@ MMDET3D_DEFAULTS = [
 
 @pytest.mark.parametrize("name, kwargs", MMDET3D_DEFAULTS, ids=[n for n, _ in MMDET3D_DEFAULTS])
 def test_every_mmdet3d_argument_is_accepted_at_its_default(name, kwargs):
-    MODELS.build(dict(type=name, **kwargs))
+    torch.manual_seed(0)
+    EFFECTS[name](MODELS.build(dict(type=name, **kwargs)), kwargs)
+
+
+# One change at a time away from mmdet3d's defaults (where most equal the plugin's own, so an ignored argument
+# would pass the test above): the component built with it shows it, and the one built at the defaults fails
+# the same check, so each check can fail.
+OFF_DEFAULT = [
+    ("SECOND", dict(in_channels=64)), ("SECOND", dict(out_channels=[64, 128, 128])),
+    ("SECOND", dict(layer_nums=[1, 2, 3])), ("SECOND", dict(layer_strides=[1, 2, 2])),
+    ("SECOND", dict(norm_cfg=dict(type="BN", eps=1e-4, momentum=0.1))),
+    ("SECOND", dict(conv_cfg=dict(type="Conv2d", bias=True))),
+    ("SECOND", dict(init_cfg=dict(type="Constant", layer="Conv2d", val=0.25))),
+    ("SECONDFPN", dict(in_channels=[128, 64, 256])), ("SECONDFPN", dict(out_channels=[64, 128, 32])),
+    ("SECONDFPN", dict(upsample_strides=[1, 2, 3])),
+    ("SECONDFPN", dict(upsample_strides=[0.5, 1, 2], conv_cfg=dict(type="Conv2d", bias=True))),
+    ("SECONDFPN", dict(norm_cfg=dict(type="BN", eps=1e-4, momentum=0.1))),
+    ("SECONDFPN", dict(upsample_cfg=dict(type="deconv", bias=True))), ("SECONDFPN", dict(use_conv_for_no_stride=True)),
+    ("SECONDFPN", dict(init_cfg=dict(type="Constant", layer="ConvTranspose2d", val=0.5))),
+    ("SeparateHead", dict(in_channels=32)), ("SeparateHead", dict(heads=dict(reg=(2, 3), heatmap=(3, 2)), num_cls=3)),
+    ("SeparateHead", dict(head_conv=16)), ("SeparateHead", dict(final_kernel=3)),
+    ("SeparateHead", dict(init_bias=-4.6)),
+    ("SeparateHead", dict(norm_cfg=dict(type="BN2d", eps=1e-3, momentum=0.05))), ("SeparateHead", dict(bias=True)),
+    ("SeparateHead", dict(init_cfg=dict(type="Constant", layer="Conv2d", val=0.1))),
+    ("PillarFeatureNet", dict(in_channels=5)), ("PillarFeatureNet", dict(feat_channels=(16, 32))),
+    ("PillarFeatureNet", dict(with_distance=True)), ("PillarFeatureNet", dict(with_cluster_center=False)),
+    ("PillarFeatureNet", dict(with_voxel_center=False)), ("PillarFeatureNet", dict(voxel_size=(0.5, 0.25, 8))),
+    ("PillarFeatureNet", dict(point_cloud_range=(-10, -20, -5, 60.4, 60, 3))),
+    ("PillarFeatureNet", dict(norm_cfg=dict(type="BN1d", eps=1e-4, momentum=0.1))),
+    ("PillarFeatureNet", dict(mode="avg")), ("PillarFeatureNet", dict(legacy=False)),
+    ("PointPillarsScatter", dict(in_channels=8)), ("PointPillarsScatter", dict(output_shape=[200, 176])),
+    ("Voxelization", dict(voxel_size=[0.2, 0.1, 4])),
+    ("Voxelization", dict(point_cloud_range=[-10, -40, -3, 60.4, 40, 1])),
+    ("Voxelization", dict(max_num_points=5)), ("Voxelization", dict(max_voxels=(1000, 3000))),
+    ("Det3DDataPreprocessor", dict(voxel=True, voxel_layer=dict(
+        voxel_size=[1.0, 1.0, 4.0], point_cloud_range=[0.0, 0.0, -2.0, 4.0, 4.0, 2.0], max_num_points=5,
+        max_voxels=100))),
+    ("Det3DDataPreprocessor", dict(non_blocking=True)),
+    ("GaussianFocalLoss", dict(alpha=3.0)), ("GaussianFocalLoss", dict(gamma=2.0)),
+    ("GaussianFocalLoss", dict(reduction="sum")), ("GaussianFocalLoss", dict(loss_weight=2.0)),
+    ("GaussianFocalLoss", dict(pos_weight=0.5)), ("GaussianFocalLoss", dict(neg_weight=3.0)),
+    ("L1Loss", dict(reduction="sum")), ("L1Loss", dict(loss_weight=0.25)),
+]
+
+
+@pytest.mark.parametrize("name, change", OFF_DEFAULT,
+                         ids=[f"{n}-{'-'.join(c)}" for n, c in OFF_DEFAULT])
+def test_every_mmdet3d_argument_takes_effect_off_its_default(name, change):
+    defaults = dict(MMDET3D_DEFAULTS)[name]
+    kwargs = dict(defaults, **change)
+    torch.manual_seed(0)
+    EFFECTS[name](MODELS.build(dict(type=name, **kwargs)), kwargs)
+    with pytest.raises(AssertionError):
+        EFFECTS[name](MODELS.build(dict(type=name, **defaults)), kwargs)
 
 
 def test_center_head_and_coder_take_mmdet3d_arguments():

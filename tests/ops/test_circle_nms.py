@@ -6,7 +6,7 @@ import torch
 
 from rgd3d_plugin.ops import dispatch
 from rgd3d_plugin.ops.circle_nms import circle_nms
-from rgd3d_plugin.ops.greedy_nms_ref import circle_nms_ref
+from rgd3d_plugin.ops.circle_nms_ref import circle_nms_ref
 
 needs_op = pytest.mark.skipif(not dispatch.has_backend("cpu", "circle_nms", "circle_nms"),
                               reason="rgd3d_plugin._C with circle_nms is not built")

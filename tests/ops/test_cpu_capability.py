@@ -4,6 +4,7 @@ import platform
 import pytest
 import torch
 from cpu_capabilities import cpu_flags, runnable_capabilities, splat_workload
+from no_skip import machine_has, skip_machine_lacks
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info
 
@@ -15,7 +16,7 @@ def test_build_info_reports_the_compiled_and_the_selected_path(monkeypatch):
     assert info["cpu_capabilities"] == (["default", "avx2"] if x86 else ["default"])
     flags = cpu_flags()
     if x86 and not flags:
-        pytest.skip("no /proc/cpuinfo to compare with")
+        skip_machine_lacks("/proc/cpuinfo to compare with")
     assert info["cpu_capability"] == ("avx2" if x86 and {"avx2", "fma"} <= flags else "default")
 
 
@@ -36,7 +37,7 @@ def test_unknown_capability_is_refused_by_name(monkeypatch):
                            torch.ones(1, 1), torch.zeros(1, dtype=torch.long), 1, (0, 0, 1, 1), (2, 2), backend="cpu")
 
 
-@pytest.mark.skipif("avx2" not in runnable_capabilities(), reason="this CPU or build has no AVX2 path")
+@machine_has("avx2" in runnable_capabilities(), "a CPU with AVX2 and FMA (or this build has no AVX2 path)")
 def test_default_and_avx2_paths_agree(monkeypatch):
     # FMA contraction rounds differently, so the two agree to float32 rounding, not bit for bit.
     results = {}

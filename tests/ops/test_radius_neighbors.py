@@ -77,17 +77,21 @@ def test_points_on_cell_boundaries_and_duplicates():
 
 
 @needs_compiled
-def test_real_frames_match_brute_force(vod_example, tj4d_sample):
-    vod = sorted((vod_example / "radar" / "training" / "velodyne").glob("*.bin"))
-    tj4d = [read_frame(p, 8) for p in sorted((tj4d_sample / "training" / "velodyne").glob("*.bin"))[:3]]
-    frames = [read_frame(p, 7) for p in vod] + tj4d[:1]
+@pytest.mark.parametrize("which", ["vod", "tj4d"])
+def test_real_frames_match_brute_force(which, request):
+    if which == "vod":
+        files, dim = sorted((request.getfixturevalue("vod_example") / "radar/training/velodyne").glob("*.bin")), 7
+    else:
+        files, dim = sorted((request.getfixturevalue("tj4d_sample") / "training/velodyne").glob("*.bin"))[:3], 8
+    frames = [read_frame(p, dim) for p in files]
+    assert len(frames) == 3, files
     xyz = torch.cat(frames)
     batch = torch.repeat_interleave(torch.arange(len(frames)), torch.tensor([len(f) for f in frames]))
     got = radius_neighbors(xyz, batch, 0.32, backend="cpu")
     want = radius_neighbors_ref(xyz, batch, 0.32)
     assert torch.equal(got[0], want[0]) and torch.equal(got[1], want[1])
     assert got[0].numel() > xyz.shape[0]  # real neighbourhoods exist, not only self pairs
-    for frame in tj4d:  # and against an independent k-d tree
+    for frame in frames:  # and against an independent k-d tree
         c, n = radius_neighbors(frame, None, 0.32, backend="cpu")
         kc, kn = kdtree_pairs(frame, 0.32)
         assert np.array_equal(c.numpy(), kc) and np.array_equal(n.numpy(), kn)

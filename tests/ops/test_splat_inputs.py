@@ -4,6 +4,8 @@ import torch
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info, require_backend
 
+from no_skip import machine_has
+
 RANGE, SHAPE = (0.0, -4.0, 8.0, 4.0), (16, 16)
 
 
@@ -157,7 +159,7 @@ def test_fake_kernel_checks_shapes(changes, match):
             torch.ops.rgd3d_plugin._bev_gaussian_splat_fwd(*args)
 
 
-@pytest.mark.skipif(build_info()["cuda"], reason="this build has the CUDA backend")
+@machine_has(not build_info()["cuda"], "a build without CUDA (this one has the CUDA backend)")
 def test_missing_cuda_backend_says_how_to_build():
     with pytest.raises(RuntimeError, match=r"built without CUDA.*FORCE_CUDA=1"):
         require_backend("cuda", "bev_gaussian_splat")

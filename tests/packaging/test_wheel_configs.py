@@ -6,6 +6,7 @@ second time), and from a directory outside the repository builds the model of do
 snippet and runs one training step.
 """
 import json
+import math
 import os
 import pathlib
 import subprocess
@@ -118,5 +119,5 @@ def test_config_outside_the_repository_builds_and_trains_from_the_installed_pack
     result = json.loads([ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")][-1][len("RESULT "):])
     assert result["loss_weight"] == 0.5  # the user's override on top of the packaged base
     assert result["packaged"] and all(pathlib.Path(p).is_relative_to(site) for p in result["packaged"])
-    assert result["loss"]["loss"] > 0 and all(v == v for v in result["loss"].values())  # finite, no NaN
+    assert result["loss"]["loss"] > 0 and all(math.isfinite(v) for v in result["loss"].values())  # no NaN, no inf
     assert result["changed"] > 0  # the step updated the model

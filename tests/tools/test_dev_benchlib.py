@@ -27,11 +27,5 @@ def test_gaussians_lie_on_the_frame_with_the_stated_ranges(frame):
     assert all(torch.equal(a, b) for a, b in zip(again, (means, scales, rotations, opacities, features, batch_idx)))
 
 
-def test_fastest_counts_calls_and_returns_the_best(monkeypatch):
-    calls, clock = [], iter([0.0, 5.0, 10.0, 12.0, 20.0, 23.0])  # durations 5, 2, 3
-    monkeypatch.setattr(benchlib.time, "perf_counter", lambda: next(clock))
-    assert benchlib.fastest(lambda: calls.append(1), 3) == 2.0
-    assert len(calls) == 4  # one warm-up call, then three timed
-    with pytest.raises(ValueError, match="reps must be >= 1, got 0"):
-        benchlib.fastest(lambda: None, 0)
+def test_machine_names_the_core_count():
     assert "cores" in benchlib.machine()

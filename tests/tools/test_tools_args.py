@@ -1,11 +1,11 @@
-"""The arguments train and test share (rgd3d_plugin.engine.tool_args) and what each tool makes of them."""
+"""The arguments train and test share (rgd3d_plugin.cli.tool_args) and what each tool makes of them."""
 import os
 import pathlib
 
 import pytest
 
 from rgd3d_plugin.testing.scripts import load_script
-from rgd3d_plugin.utils.checkpoint_loading import UNSAFE_ENV
+from rgd3d_plugin.runtime.checkpoint_loading import UNSAFE_ENV
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 TOY = REPO / "tests" / "tools" / "configs" / "toy_runtime.py"

@@ -12,8 +12,8 @@ import torch
 from mmengine.optim.scheduler import CosineAnnealingLR, LinearLR, MultiStepLR
 from mmengine.runner import EpochBasedTrainLoop, IterBasedTrainLoop
 
-from rgd3d_plugin.engine import budget_plan
-from rgd3d_plugin.engine.budget_plan import TrainTimeBudgetHook, fit_schedules
+from rgd3d_plugin.engine.hooks import train_time_budget_hook as budget_plan
+from rgd3d_plugin.engine.hooks.train_time_budget_hook import TrainTimeBudgetHook, fit_schedules
 
 BASE_LR, ETA_MIN = 2e-3, 2e-6
 

@@ -18,8 +18,8 @@ import torch
 from mmengine.logging import HistoryBuffer
 from mmengine.runner.checkpoint import CheckpointLoader
 
-from rgd3d_plugin.utils import checkpoint_loading
-from rgd3d_plugin.utils.checkpoint_loading import UNSAFE_ENV, UnsafeCheckpointError, load_from_local_safe
+from rgd3d_plugin.runtime import checkpoint_loading
+from rgd3d_plugin.runtime.checkpoint_loading import UNSAFE_ENV, UnsafeCheckpointError, load_from_local_safe
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
@@ -220,14 +220,14 @@ def test_tools_test_refuses_the_crafted_checkpoint(tmp_path):
 def test_opting_out_loads_it_with_a_warning(tmp_path, monkeypatch):
     marker = tmp_path / "payload_ran"
     ckpt = _crafted_checkpoint(tmp_path / "trusted.pth", marker, "subprocess")
-    with mock.patch("rgd3d_plugin.utils.checkpoint_loading.print_log") as log:
+    with mock.patch("rgd3d_plugin.runtime.checkpoint_loading.print_log") as log:
         loaded = load_from_local_safe(str(ckpt), allow_unsafe=True)
     assert marker.exists() and loaded["meta"]["epoch"] == 1  # full unpickling: the payload ran, as opted for
     assert "trusted.pth is not a plain checkpoint (its pickle needs `subprocess.check_call`)" in log.call_args.args[0]
     assert "loading it with full unpickling, as allowed" in log.call_args.args[0]
     marker.unlink()
     monkeypatch.setenv(UNSAFE_ENV, "1")  # the environment variable does the same
-    with mock.patch("rgd3d_plugin.utils.checkpoint_loading.print_log"):
+    with mock.patch("rgd3d_plugin.runtime.checkpoint_loading.print_log"):
         CheckpointLoader.load_checkpoint(str(ckpt))
     assert marker.exists()
     marker.unlink()

@@ -1,11 +1,11 @@
-"""engine/conv_profile.py: convolution FLOPs against the closed form, and the time inside convolutions."""
+"""profiling/conv_profile.py: convolution FLOPs against the closed form, and the time inside convolutions."""
 import time
 
 import pytest
 import torch
 from torch import nn
 
-from rgd3d_plugin.engine.conv_profile import (convolution_flops, convolution_rates, convolution_time,
+from rgd3d_plugin.profiling.conv_profile import (convolution_flops, convolution_rates, convolution_time,
                                               is_convolution_event)
 
 

@@ -58,7 +58,8 @@ def test_demo_writes_the_evaluator_dict_and_kitti_files(demo_dir):
 
 
 @pytest.mark.slow
-def test_demo_pictures_show_the_ground_truth(demo_dir, shared_data):
+def test_demo_pictures_show_the_ground_truth(vod_example, demo_dir):
+    """The demo draws the real VoD frames; `vod_example` comes first, so without them it skips before any demo."""
     pictures = demo_dir / "pictures"
     for frame in REAL_FRAMES:  # every real frame has labelled objects: green boxes must be drawn
         assert green_pixels(pictures / f"{frame}_bev.png") > 30, frame
@@ -109,7 +110,8 @@ def _recording_config(tmp_path):
     path.write_text(f"_base_ = [{str(CONFIG)!r}]\n"
                     "custom_imports = dict(imports=['rgd3d_plugin.engine', 'tools_testkit'], "
                     "allow_failed_imports=False)\n"
-                    "custom_hooks = [dict(type='ToolsLossRecorderHook')]\n")
+                    "custom_hooks = [dict(type='ToolsLossRecorderHook'), dict(type='EpochSeedHook'), "
+                    "dict(type='AdaptiveThreadsHook')]\n")
     return path
 
 

@@ -13,8 +13,8 @@ import sys
 import pytest
 
 from rgd3d_plugin.testing.scripts import load_script
-from rgd3d_plugin.utils.checkpoint_loading import load_from_local_safe
-from rgd3d_plugin.utils.threads import THREADS_ENV
+from rgd3d_plugin.runtime.checkpoint_loading import load_from_local_safe
+from rgd3d_plugin.runtime.threads import THREADS_ENV
 
 pytestmark = pytest.mark.slow
 

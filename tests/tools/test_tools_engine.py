@@ -1,17 +1,19 @@
 """Unit tests of the engine glue: checkpoint loading and publishing, resume resolution, seeding, logging."""
-import importlib.util
+import logging
 import os
+import sys
 
 import numpy as np
 import pytest
 import torch
 from mmengine.logging import HistoryBuffer
 from mmengine.runner.checkpoint import CheckpointLoader
+from mmengine.visualization import TensorboardVisBackend
 
-from rgd3d_plugin.engine import OptionalTensorboardVisBackend
-from rgd3d_plugin.engine.checkpoint_files import find_resumable_checkpoint, partial_name, publish
-from rgd3d_plugin.engine.cpu_distributed import init_cpu_process_group
-from rgd3d_plugin.engine.seeding import derive_seed, seed_everything
+from rgd3d_plugin.engine.hooks.epoch_seed_hook import derive_seed, seed_everything
+from rgd3d_plugin.engine.runner.checkpoint_files import find_resumable_checkpoint, partial_name, publish
+from rgd3d_plugin.engine.runner.cpu_distributed import init_cpu_process_group
+from rgd3d_plugin.visualization.vis_backend import OptionalTensorboardVisBackend
 
 
 def _mmengine_style_checkpoint():
@@ -56,7 +58,17 @@ def test_resumable_checkpoint_prefers_record_then_newest(tmp_path):
 
 
 def test_derive_seed_and_seed_everything():
-    assert derive_seed(0, 1) == derive_seed(0, 1)
+    # A function of its arguments only: neither reads nor advances the global generators.
+    np.random.seed(1)
+    torch.manual_seed(1)
+    seed = derive_seed(0, 1)
+    after = (np.random.rand(), torch.rand(1).item())
+    np.random.seed(1)
+    torch.manual_seed(1)
+    assert (np.random.rand(), torch.rand(1).item()) == after
+    np.random.seed(2)
+    assert derive_seed(0, 1) == seed and isinstance(seed, int) and 0 <= seed < 2 ** 32
+    assert derive_seed(-1) == derive_seed(2 ** 32 - 1)  # entropy is taken modulo 2^32
     assert len({derive_seed(0, e) for e in range(50)}) == 50
     assert derive_seed(0, 1) != derive_seed(1, 0)
     seed_everything(7)
@@ -65,11 +77,30 @@ def test_derive_seed_and_seed_everything():
     assert (np.random.rand(), torch.rand(1).item()) == first
 
 
-@pytest.mark.skipif(importlib.util.find_spec("tensorboard") is not None, reason="tensorboard is installed")
-def test_tensorboard_backend_is_optional(tmp_path):
-    backend = OptionalTensorboardVisBackend(save_dir=str(tmp_path))
-    backend.add_scalars(dict(loss=1.0), step=1)  # mmengine's own backend raises ImportError here
+@pytest.fixture
+def no_tensorboard(monkeypatch):
+    """Hides tensorboard (installed or not): importing it, or torch's wrapper of it, raises ImportError."""
+    for name in [m for m in sys.modules if m.split(".")[0] in ("tensorboard", "tensorboardX")
+                 or m.startswith("torch.utils.tensorboard")]:
+        monkeypatch.delitem(sys.modules, name)
+    for name in ("tensorboard", "tensorboardX", "torch.utils.tensorboard"):
+        monkeypatch.setitem(sys.modules, name, None)  # None in sys.modules makes `import name` fail
+
+
+def test_tensorboard_backend_is_optional(tmp_path, monkeypatch, no_tensorboard):
+    with pytest.raises(ImportError):  # the blocker works: mmengine's own backend fails at the first scalar
+        TensorboardVisBackend(save_dir=str(tmp_path / "mmengine")).add_scalars(dict(loss=1.0), step=1)
+    logged = []
+    module = sys.modules[OptionalTensorboardVisBackend.__module__]
+    monkeypatch.setattr(module, "print_log", lambda msg, **kw: logged.append((msg, kw.get("level"))))
+    save_dir = tmp_path / "ours"
+    backend = OptionalTensorboardVisBackend(save_dir=str(save_dir))
+    backend.add_scalars(dict(loss=1.0), step=1)
+    backend.add_scalar("lr", 0.1, step=2)
     backend.close()
+    assert len(logged) == 1 and logged[0][1] == logging.WARNING, logged
+    assert "tensorboard is not installed" in logged[0][0] and "pip install tensorboard" in logged[0][0]
+    assert not any(save_dir.rglob("*")), list(save_dir.rglob("*"))  # no event file, nothing else either
 
 
 def test_cpu_process_group_errors(monkeypatch):
@@ -94,7 +125,7 @@ def _fake_runner(**kw):
 
 
 def test_epoch_seed_hook_state_depends_only_on_seed_epoch_rank():
-    from rgd3d_plugin.engine.seeding import EpochSeedHook
+    from rgd3d_plugin.engine.hooks.epoch_seed_hook import EpochSeedHook
 
     hook = EpochSeedHook()
     runner = _fake_runner(epoch=3, num_workers=2)

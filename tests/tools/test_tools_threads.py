@@ -10,9 +10,10 @@ import pytest
 import torch
 from mmengine.config import Config
 
-from rgd3d_plugin.engine import RGD3DRunner, thread_tuning
-from rgd3d_plugin.engine.thread_tuning import AdaptiveThreadsHook, ThreadCountSearch, thread_candidates
-from rgd3d_plugin.utils.threads import THREADS_ENV, shell_exports, thread_count_is_adaptive, thread_policy_env
+from rgd3d_plugin.engine import RGD3DRunner
+from rgd3d_plugin.engine.hooks import adaptive_threads_hook as thread_tuning
+from rgd3d_plugin.engine.hooks.adaptive_threads_hook import AdaptiveThreadsHook, ThreadCountSearch, thread_candidates
+from rgd3d_plugin.runtime.threads import THREADS_ENV, shell_exports, thread_count_is_adaptive, thread_policy_env
 
 _POLICY_VARS = ("OMP_NUM_THREADS", "OMP_WAIT_POLICY", "GOMP_SPINCOUNT", THREADS_ENV)
 TOY = pathlib.Path(__file__).resolve().parent / "configs" / "toy_runtime.py"
@@ -55,7 +56,7 @@ def _clean_env(**extra):
 def test_a_tool_that_imported_torch_reexecutes_once_with_the_policy():
     code = ("import os, sys, torch\n"
             "print('start', os.environ.get('GOMP_SPINCOUNT'), flush=True)\n"
-            "from rgd3d_plugin.utils.threads import apply_thread_policy\n"
+            "from rgd3d_plugin.runtime.threads import apply_thread_policy\n"
             "apply_thread_policy()\n"
             "print('running', os.environ['GOMP_SPINCOUNT'], sys.argv[1:])\n")
     proc = subprocess.run([sys.executable, "-u", "-c", code, "a", "--b"], env=_clean_env(), capture_output=True,
@@ -67,7 +68,7 @@ def test_a_tool_that_imported_torch_reexecutes_once_with_the_policy():
 
 def test_without_torch_loaded_the_policy_applies_in_place():
     code = ("import os, sys\n"
-            "from rgd3d_plugin.utils.threads import apply_thread_policy\n"
+            "from rgd3d_plugin.runtime.threads import apply_thread_policy\n"
             "apply_thread_policy()\n"
             "assert 'torch' not in sys.modules\n"
             "print(os.environ['GOMP_SPINCOUNT'], os.environ.get('OMP_NUM_THREADS'))\n")
@@ -77,7 +78,7 @@ def test_without_torch_loaded_the_policy_applies_in_place():
 
 
 def test_shell_form_for_the_entry_points():
-    run = [sys.executable, "-m", "rgd3d_plugin.utils.threads"]
+    run = [sys.executable, "-m", "rgd3d_plugin.runtime.threads"]
     proc = subprocess.run(run, env=_clean_env(), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and proc.stdout == "export GOMP_SPINCOUNT=10000\n"
     proc = subprocess.run(run, env=_clean_env(OMP_NUM_THREADS="1"), capture_output=True, text=True, timeout=60)
@@ -147,10 +148,12 @@ def test_search_rejects_bad_settings():
         AdaptiveThreadsHook(threads=2)
 
 
-def test_hook_sets_threads_per_iteration_and_restores_them():
+def test_hook_sets_threads_per_iteration_and_restores_them(monkeypatch):
+    for name in _POLICY_VARS:  # a free thread count, whatever this test process was started with
+        monkeypatch.delenv(name, raising=False)
     calls, clock = [], [0.0]
     costs = {2: 0.6, 1: 0.25}  # a loaded machine
-    runner = SimpleNamespace(iter=0)
+    runner = SimpleNamespace(iter=0, cfg={})
     with mock.patch.object(thread_tuning.torch, "get_num_threads", lambda: 2), \
             mock.patch.object(thread_tuning.torch, "set_num_threads", calls.append), \
             mock.patch.object(thread_tuning.time, "perf_counter", lambda: clock[0]), \
@@ -173,7 +176,7 @@ def test_hook_sets_threads_per_iteration_and_restores_them():
     ({THREADS_ENV: "1"}, False, False),
     ({}, True, False),  # results may depend on the thread count
 ])
-def test_runner_tunes_threads_only_where_the_count_is_free(tmp_path, monkeypatch, env, deterministic, tuned):
+def test_the_thread_hook_tunes_only_where_the_count_is_free(tmp_path, monkeypatch, env, deterministic, tuned):
     for name in _POLICY_VARS:
         monkeypatch.delenv(name, raising=False)
     for name, value in env.items():
@@ -185,5 +188,17 @@ def test_runner_tunes_threads_only_where_the_count_is_free(tmp_path, monkeypatch
         runner = RGD3DRunner.from_cfg(cfg)
     finally:
         torch.use_deterministic_algorithms(False)  # set_randomness changes it for the whole process
-    names = [type(hook).__name__ for hook in runner.hooks]
-    assert ("AdaptiveThreadsHook" in names) == tuned and "EpochSeedHook" in names
+    # The config names both hooks (RGD3DRunner adds none); the thread hook decides at the start of training.
+    hooks = {type(hook).__name__: hook for hook in runner.hooks}
+    assert {"AdaptiveThreadsHook", "EpochSeedHook"} <= set(hooks)
+    with mock.patch.object(thread_tuning.torch, "get_num_threads", lambda: 2):
+        hooks["AdaptiveThreadsHook"].before_train(runner)
+    assert hooks["AdaptiveThreadsHook"].tuning == tuned
+
+
+def test_the_runner_adds_no_hook_the_config_does_not_name(tmp_path):
+    cfg = Config.fromfile(TOY)
+    cfg.merge_from_dict(dict(work_dir=str(tmp_path), experiment_name=tmp_path.name))
+    cfg.custom_hooks = []
+    names = {type(hook).__name__ for hook in RGD3DRunner.from_cfg(cfg).hooks}
+    assert names == {"RuntimeInfoHook"} | {h["type"] for h in cfg.default_hooks.values()}

@@ -8,14 +8,16 @@ import torch
 from mmengine.registry import DefaultScope
 
 import rgd3d_plugin.datasets  # noqa: F401  (registers the datasets and transforms)
-import rgd3d_plugin.engine  # noqa: F401  (registers the hooks, the runner and the vis backend)
+import rgd3d_plugin.engine  # noqa: F401  (registers the hooks and the runner)
+import rgd3d_plugin.visualization.vis_backend  # noqa: F401  (registers the vis backend)
 from rgd3d_plugin.registry import DATASETS, HOOKS, RUNNERS, TRANSFORMS, VISBACKENDS
 
 RANGE = [0, -25.6, -3, 51.2, 25.6, 2]
 # The least each one needs; the test adds an argument none of them takes.
 REQUIRED = {
     (TRANSFORMS, "GlobalRotScaleTrans"): {}, (TRANSFORMS, "LoadAnnotations3D"): {},
-    (TRANSFORMS, "LoadPointsFromFile"): {}, (TRANSFORMS, "ObjectNameFilter"): dict(classes=["Car"]),
+    (TRANSFORMS, "LoadPointsFromFile"): {}, (TRANSFORMS, "LoadPointsFromDict"): {},
+    (TRANSFORMS, "CameraFOVFilter"): {}, (TRANSFORMS, "ObjectNameFilter"): dict(classes=["Car"]),
     (TRANSFORMS, "ObjectRangeFilter"): dict(point_cloud_range=RANGE), (TRANSFORMS, "Pack3DDetInputs"): {},
     (TRANSFORMS, "PointShuffle"): {}, (TRANSFORMS, "PointsRangeFilter"): dict(point_cloud_range=RANGE),
     (TRANSFORMS, "RandomFlip3D"): {}, (TRANSFORMS, "RemoveDuplicatePoints"): {},

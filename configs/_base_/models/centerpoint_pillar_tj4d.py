@@ -2,7 +2,7 @@
 # encoder pair instead of PGE + splatting, no Box Gaussian Loss, and the working initialisation.
 _base_ = ['./rgd3d_tj4d.py']
 # Dunder names stay local to this file (mmengine drops them), so they never clash with the dataset base.
-__point_cloud_range = [0, -39.68, -4, 69.12, 39.68, 2]
+__point_cloud_range = _base_.point_cloud_range  # the dataset base's, through rgd3d_tj4d.py
 __voxel_size = [0.16, 0.16, 6]
 
 model = dict(

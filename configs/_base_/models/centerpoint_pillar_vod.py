@@ -2,7 +2,7 @@
 # encoder pair instead of PGE + splatting, no Box Gaussian Loss, and the working initialisation.
 _base_ = ['./rgd3d_vod.py']
 # Dunder names stay local to this file (mmengine drops them), so they never clash with the dataset base.
-__point_cloud_range = [0, -25.6, -3, 51.2, 25.6, 2]
+__point_cloud_range = _base_.point_cloud_range  # the dataset base's, through rgd3d_vod.py
 __voxel_size = [0.16, 0.16, 5]
 
 model = dict(

@@ -1,7 +1,9 @@
 # RadarGaussianDet3D on TJ4DRadSet with the authors' values (docs/reference-implementation.md,
 # ref §9-§20).
+# The model reads the dataset base's point_cloud_range (written there once, ref §1), so it is the base's base.
 # Dunder names stay local to this file (mmengine drops them), so they never clash with the dataset base.
-__point_cloud_range = [0, -39.68, -4, 69.12, 39.68, 2]
+_base_ = ['../datasets/tj4d.py']
+__point_cloud_range = _base_.point_cloud_range
 __voxel_size = [0.16, 0.16, 6]  # BEV pixel; the z entry is unused
 __grid_size = [432, 496, 1]  # (x cells, y cells, z)
 __out_size_factor = 2  # the head works at 0.32 m cells, H = 248, W = 216

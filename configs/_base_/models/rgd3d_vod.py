@@ -1,7 +1,9 @@
 # RadarGaussianDet3D on View-of-Delft with the authors' values (docs/reference-implementation.md,
 # ref §9-§20).
+# The model reads the dataset base's point_cloud_range (written there once, ref §1), so it is the base's base.
 # Dunder names stay local to this file (mmengine drops them), so they never clash with the dataset base.
-__point_cloud_range = [0, -25.6, -3, 51.2, 25.6, 2]
+_base_ = ['../datasets/vod.py']
+__point_cloud_range = _base_.point_cloud_range
 __voxel_size = [0.16, 0.16, 5]  # BEV pixel; the z entry is unused
 __grid_size = [320, 320, 1]  # (x cells, y cells, z)
 __out_size_factor = 2  # the head works at 0.32 m cells, 160 x 160

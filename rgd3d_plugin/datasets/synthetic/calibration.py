@@ -1,15 +1,11 @@
-"""The calibration every synthetic frame carries: the real sample file's text, and its matrices.
-
-The file is read from the shared data folder (`rgd3d_plugin.utils.shared_data`) at generation time (so
-the files are byte copies of the real ones); where that folder is absent, the same numbers typed below
-are written in the same line layout.
+"""The calibration every synthetic frame carries: a given file's text (the caller passes the real sample
+file, so the frames hold byte copies of it), else the same numbers, typed below, in its line layout.
 """
-import pathlib
-from typing import Dict, Optional, Tuple
+import os
+from typing import Dict, Optional, Tuple, Union
 
 import numpy as np
 
-from ...utils.shared_data import shared_data_dir
 from ..kitti_io import read_calib
 from .profiles import DatasetProfile
 
@@ -49,20 +45,25 @@ def _typed_matrices(profile: DatasetProfile) -> Dict[str, np.ndarray]:
     return calib
 
 
-def load_calibration(profile: DatasetProfile, shared_data: Optional[pathlib.Path] = None
+def load_calibration(profile: DatasetProfile, calib_file: Optional[Union[str, os.PathLike]] = None
                      ) -> Tuple[bytes, Dict[str, np.ndarray]]:
     """The calibration file content to write and its matrices.
 
     Args:
-        profile: the dataset profile (its `calib_sample` names the real file).
-        shared_data: the real sample folder; default `shared_data_dir()` ($RGD3D_SHARED_DATA, else
-            ../shared/data from the current directory).
+        profile: the dataset profile (its typed values are used when no file is given).
+        calib_file: a KITTI calibration file to copy into every frame, e.g. the real sample file
+            `profile.calib_sample` under the shared data folder; None: the typed values of `profile`.
 
     Returns:
-        (content, calib): the real file's bytes (line endings included: TJ4D's are CRLF) and its
-        matrices (read with `kitti_io.read_calib`) when it exists, else the typed fallback's.
+        (content, calib): the file's bytes (line endings included: TJ4D's are CRLF) and its matrices (read
+        with `kitti_io.read_calib`), or the typed fallback's text and matrices.
+
+    Raises:
+        FileNotFoundError: if `calib_file` is given and does not exist.
+        ValueError: if it lacks a matrix the frames need (`P2`, `Tr_velo_to_cam`), naming the file.
     """
-    path = pathlib.Path(shared_data or shared_data_dir()) / profile.calib_sample
-    if path.is_file():
-        return path.read_bytes(), read_calib(str(path))
-    return fallback_calib_text(profile).encode(), _typed_matrices(profile)
+    if calib_file is None:
+        return fallback_calib_text(profile).encode(), _typed_matrices(profile)
+    calib = read_calib(os.fspath(calib_file))
+    with open(calib_file, "rb") as f:
+        return f.read(), calib

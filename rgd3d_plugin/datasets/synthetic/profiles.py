@@ -11,6 +11,9 @@ from typing import Dict, Tuple
 
 import numpy as np
 
+from ..tj4d import TJ4DDataset
+from ..vod import VoDDataset
+
 
 @dataclasses.dataclass(frozen=True)
 class ObjectClass:
@@ -132,14 +135,13 @@ class DatasetProfile:
         name: 'vod' or 'tj4d'.
         classes: the kinds of physical objects.
         clutter: static scatterers. sensor: noise and scene.
-        num_features: float32 columns per point in the velodyne files.
-        image_shape: (H, W) of the camera image (VoD: read from the sample JPEGs; TJ4D: the camera's
-            1280 x 960, an assumption that P2's principal point (625, 462) supports: the public radar
-            release ships no images).
+        num_features: float32 columns per point in the velodyne files (the dataset class's POINT_FEATURES).
+        image_shape: (H, W) of the camera image (the dataset class's IMAGE_SHAPE).
         id_digits: digits of the zero-padded frame ids.
         label_score: VoD label lines carry a 16th column (1); TJ4D lines have 15.
         dontcare_mean: Poisson mean of DontCare regions per frame.
-        calib_sample: the real calibration file copied into every frame, relative to ../shared/data.
+        calib_sample: the real calibration file, relative to the shared data folder, that the tools give the
+            generator to copy into every frame.
     """
 
     name: str
@@ -179,8 +181,8 @@ VOD = DatasetProfile(
     sensor=SensorModel(range_std=0.05, azimuth_std=0.3, elevation_std=0.6, velocity_std=0.05,
                        ego_speed=(1.0, 5.5), ego_stop_prob=0.15, ground=(0.0, -0.028),
                        road_half_width=(2.5, 5.0), object_range=(3.0, 52.0), scan_period=0.077),
-    num_features=7,
-    image_shape=(1216, 1936),
+    num_features=len(VoDDataset.POINT_FEATURES),
+    image_shape=VoDDataset.IMAGE_SHAPE,
     id_digits=5,
     label_score=True,
     dontcare_mean=0.4,
@@ -208,8 +210,8 @@ TJ4D = DatasetProfile(
     sensor=SensorModel(range_std=0.08, azimuth_std=0.3, elevation_std=0.6, velocity_std=0.08,
                        ego_speed=(6.0, 19.0), ego_stop_prob=0.1, ground=(-0.4, -0.03),
                        road_half_width=(5.0, 9.0), object_range=(4.0, 72.0), scan_period=0.1),
-    num_features=8,
-    image_shape=(960, 1280),
+    num_features=len(TJ4DDataset.POINT_FEATURES),
+    image_shape=TJ4DDataset.IMAGE_SHAPE,
     id_digits=6,
     label_score=False,
     dontcare_mean=0.0,

@@ -14,7 +14,7 @@ release) is empty. No lidar or pose files: the preparation needs neither.
 import os
 import pathlib
 from collections import Counter
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Union
 
 import numpy as np
 
@@ -59,7 +59,7 @@ def split_ids(fmt: str, ids: List[str], val_fraction: float) -> Dict[str, List[s
 
 
 def generate_dataset(fmt: str, out_dir, num_frames: int, seed: int, radar_scans: int = 1,
-                     val_fraction: float = 0.2, shared_data: Optional[pathlib.Path] = None,
+                     val_fraction: float = 0.2, calib_file: Optional[Union[str, os.PathLike]] = None,
                      noise: float = 1.0) -> dict:
     """Generates and writes `num_frames` frames.
 
@@ -70,8 +70,8 @@ def generate_dataset(fmt: str, out_dir, num_frames: int, seed: int, radar_scans:
         seed: non-negative seed; frame i depends only on (seed, i).
         radar_scans: scans accumulated per cloud (VoD 1, 3 or 5; TJ4D 1).
         val_fraction: share of the frames in the held-out split (VoD val, TJ4D test).
-        shared_data: the real sample folder the calibration is copied from (default
-            `rgd3d_plugin.utils.shared_data.shared_data_dir()`).
+        calib_file: the KITTI calibration file every frame copies (the tools pass the real sample file,
+            `profile.calib_sample` under the shared data folder); None: the profile's typed values.
         noise: scale of the position noise.
 
     Returns:
@@ -79,7 +79,7 @@ def generate_dataset(fmt: str, out_dir, num_frames: int, seed: int, radar_scans:
     """
     _check_args(fmt, num_frames, seed, radar_scans, val_fraction)
     profile = get_profile(fmt)
-    calib_bytes, calib = load_calibration(profile, shared_data)
+    calib_bytes, calib = load_calibration(profile, calib_file)
     root = pathlib.Path(out_dir)
     folders = sensor_folders(fmt, radar_scans)
     image = grey_jpeg(*profile.image_shape) if fmt == "vod" else None

@@ -6,6 +6,7 @@ import numpy as np
 from mmengine.logging import print_log
 
 from ...registry import TRANSFORMS
+from ...structures.points import finite_rows, normalise_columns
 from ..kitti_io import read_points
 
 
@@ -58,18 +59,29 @@ class LoadPointsFromFile:
     def prepare_points(self, points: np.ndarray, source: str) -> np.ndarray:
         """Raw [N, load_dim] columns -> [N', len(use_dim)] float32: non-finite rows dropped (and counted in
         a log line naming `source`), normalised, `use_dim` kept."""
-        finite = np.isfinite(points).all(axis=1)
+        finite = finite_rows(points)
         if not finite.all():
             print_log(f"{source}: dropped {int((~finite).sum())} of {len(points)} points with NaN or Inf values",
                       logger="current", level=logging.WARNING)
             points = points[finite]
-        if self.norm_mean is not None:
-            points = (points - self.norm_mean) / self.norm_std
-        return np.ascontiguousarray(points[:, self.use_dim], dtype=np.float32)
+        points = normalise_columns(points, self.use_dim, self.norm_mean, self.norm_std)
+        return np.ascontiguousarray(points, dtype=np.float32)
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(load_dim={self.load_dim}, use_dim={self.use_dim}, "
                 f"normalised={self.norm_mean is not None})")
+
+
+@TRANSFORMS.register_module()
+class LoadPointsFromDict(LoadPointsFromFile):
+    """`LoadPointsFromFile` for points already in memory (a user's frame, `apis/`): `results['points']` holds
+    the raw [N, load_dim] columns; `results['lidar_path']` (a path or a label) names them in log lines.
+    Takes LoadPointsFromFile's arguments."""
+
+    def __call__(self, results: dict) -> dict:
+        results["points"] = self.prepare_points(results["points"], results.get("lidar_path", "points"))
+        results["num_pts_feats"] = len(self.use_dim)
+        return results
 
 
 @TRANSFORMS.register_module()

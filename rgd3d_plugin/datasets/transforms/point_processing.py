@@ -2,6 +2,7 @@
 import numpy as np
 
 from ...registry import TRANSFORMS
+from ...structures.points import merge_duplicate_points
 
 
 @TRANSFORMS.register_module()
@@ -9,7 +10,8 @@ class RemoveDuplicatePoints:
     """Merges points whose xyz coincide on a grid of `atol` metres by averaging all their columns.
 
     The coordinates are rounded to multiples of `atol`; the output comes in lexicographic order of
-    the rounded (x, y, z), as the authors' torch.unique-based version (ref §6).
+    the rounded (x, y, z), as the authors' torch.unique-based version (ref §6); see
+    `structures.points.merge_duplicate_points`, which the exported package runs too.
 
     Args:
         atol: grid size in metres (the authors use 1e-4).
@@ -21,13 +23,7 @@ class RemoveDuplicatePoints:
         self.atol = float(atol)
 
     def __call__(self, results: dict) -> dict:
-        points = results["points"]
-        keys = np.round(points[:, :3].astype(np.float64) / self.atol).astype(np.int64)
-        _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-        inverse = inverse.reshape(-1)
-        sums = np.zeros((len(counts), points.shape[1]), dtype=np.float64)
-        np.add.at(sums, inverse, points.astype(np.float64))
-        results["points"] = (sums / counts[:, None]).astype(points.dtype)
+        results["points"] = merge_duplicate_points(results["points"], self.atol)
         return results
 
     def __repr__(self) -> str:

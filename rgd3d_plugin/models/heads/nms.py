@@ -7,7 +7,7 @@ per row and round, so its work is O(post_max_size K), never a K x K matrix of ro
 import torch
 
 from rgd3d_plugin.ops.circle_nms import circle_nms
-from rgd3d_plugin.ops.greedy_nms_ref import greedy_suppression
+from rgd3d_plugin.ops.greedy_suppression import greedy_suppression
 from rgd3d_plugin.structures.rotated_overlap import radar_bev_iou
 
 __all__ = ["circle_nms", "rotated_nms"]

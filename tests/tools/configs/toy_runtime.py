@@ -22,4 +22,4 @@ param_scheduler = [
     dict(type='CosineAnnealingLR', T_max=3, eta_min=1e-5, by_epoch=True, begin=0, end=3),
 ]
 default_hooks = dict(logger=dict(interval=1))
-custom_hooks = [dict(type='ToolsLossRecorderHook')]
+custom_hooks = [dict(type='ToolsLossRecorderHook'), dict(type='EpochSeedHook'), dict(type='AdaptiveThreadsHook')]

@@ -15,6 +15,7 @@ from mmengine.hooks import Hook
 from mmengine.logging import print_log
 
 from rgd3d_plugin.registry import HOOKS
+from rgd3d_plugin.runtime.threads import thread_count_is_adaptive
 
 
 def thread_candidates(max_threads: int) -> List[int]:
@@ -101,10 +102,11 @@ class ThreadCountSearch:
 class AdaptiveThreadsHook(Hook):
     """Sets `torch.set_num_threads` for each training iteration from `ThreadCountSearch`.
 
-    The candidates are torch's thread count at the start of training, halved down to one. `RGD3DRunner`
-    adds this hook to CPU training unless the thread count is fixed (`OMP_NUM_THREADS` or
-    `RGD3D_THREADS=N`) or the run is deterministic (results may depend on the thread count). The thread
-    count in force before training is restored after it.
+    The candidates are torch's thread count at the start of training, halved down to one. Named in
+    `configs/_base_/default_runtime.py`, so every run has it; it tunes only CPU training whose thread count
+    is free: it stays idle where the count is fixed (`OMP_NUM_THREADS` or `RGD3D_THREADS=N`), where the run
+    is deterministic (results may depend on the thread count) and where CUDA trains. The thread count in
+    force before training is restored after it.
 
     Args:
         probe_iters: iterations per candidate in a round of probes.
@@ -126,8 +128,30 @@ class AdaptiveThreadsHook(Hook):
 
     def before_train(self, runner) -> None:
         self._initial_threads = torch.get_num_threads()
+        self._search = None
+        reason = self._reason_to_stay_idle(runner)
+        if reason:
+            print_log(f"AdaptiveThreadsHook: not tuning the thread count ({reason})", logger="current",
+                      level=logging.INFO)
+            return
         candidates = thread_candidates(self._initial_threads)
-        self._search = ThreadCountSearch(candidates, **self._settings) if len(candidates) > 1 else None
+        if len(candidates) > 1:
+            self._search = ThreadCountSearch(candidates, **self._settings)
+
+    @property
+    def tuning(self) -> bool:
+        """Whether this training run tunes the thread count (known from `before_train` on)."""
+        return self._search is not None
+
+    @staticmethod
+    def _reason_to_stay_idle(runner) -> Optional[str]:
+        if not thread_count_is_adaptive():
+            return "fixed by OMP_NUM_THREADS or RGD3D_THREADS"
+        if ((runner.cfg.get("randomness") or {}).get("deterministic")):
+            return "the run is deterministic"
+        if torch.cuda.is_available():
+            return "CUDA trains"
+        return None
 
     def before_train_iter(self, runner, batch_idx: int, data_batch=None) -> None:
         if self._search is not None:

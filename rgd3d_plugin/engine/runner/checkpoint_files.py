@@ -6,6 +6,10 @@ from typing import Optional
 
 from mmengine.logging import print_log
 
+# The Runner writes each checkpoint to `partial_name(...)`, then `publish`es it under its final name: a kill
+# at any moment leaves the previous file or the complete new one, never a truncated one.
+from rgd3d_plugin.runtime.atomic_write import publish  # noqa: F401
+
 # What mmengine's CheckpointHook names its files (filename_tmpl 'epoch_{}.pth' / 'iter_{}.pth').
 _CKPT_NAME = re.compile(r"^(epoch|iter)_(\d+)\.pth$")
 
@@ -13,22 +17,6 @@ _CKPT_NAME = re.compile(r"^(epoch|iter)_(\d+)\.pth$")
 def partial_name(filename: str) -> str:
     """Name of the file a checkpoint is written to before it is published (never matches `*.pth`)."""
     return f".{filename}.partial"
-
-
-def publish(partial_path: str, final_path: str) -> None:
-    """Flushes `partial_path` to disk and renames it to `final_path` in one atomic step.
-
-    A process killed at any moment leaves either the previous `final_path` or the complete new one,
-    never a truncated file: `os.replace` is atomic on POSIX within one file system.
-    """
-    with open(partial_path, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(partial_path, final_path)
-    directory = os.open(osp.dirname(osp.abspath(final_path)), os.O_RDONLY)
-    try:
-        os.fsync(directory)  # make the rename itself durable
-    finally:
-        os.close(directory)
 
 
 def find_resumable_checkpoint(work_dir: str) -> Optional[str]:

@@ -11,17 +11,14 @@ from mmengine.model import MMDistributedDataParallel
 from mmengine.runner import Runner
 from torch import nn
 
-from rgd3d_plugin.engine.checkpoint_files import find_resumable_checkpoint, partial_name, publish
-from rgd3d_plugin.engine.cpu_distributed import init_cpu_process_group
-from rgd3d_plugin.engine.seeding import EpochSeedHook
-from rgd3d_plugin.engine.thread_tuning import AdaptiveThreadsHook
+from rgd3d_plugin.engine.runner.checkpoint_files import find_resumable_checkpoint, partial_name, publish
+from rgd3d_plugin.engine.runner.cpu_distributed import init_cpu_process_group
 from rgd3d_plugin.registry import RUNNERS
-from rgd3d_plugin.utils.threads import thread_count_is_adaptive
 
 
 @RUNNERS.register_module()
 class RGD3DRunner(Runner):
-    """mmengine's Runner with five changes, each a method override (no patching of mmengine).
+    """mmengine's Runner with three changes, each a method override (no patching of mmengine).
 
     - Checkpoints are written to a hidden partial file and renamed into place, so a kill during saving
       never leaves a corrupt `epoch_N.pth` (local paths; other backends are written as mmengine does).
@@ -29,11 +26,9 @@ class RGD3DRunner(Runner):
       `last_checkpoint` is missing or was truncated by a kill.
     - With a launcher but no CUDA, the process group uses gloo and the model is wrapped in CPU DDP
       (mmengine calls `torch.cuda.set_device` and passes GPU `device_ids`, which fail on CPU).
-    - An `EpochSeedHook` is always registered, so the random state of epoch e depends only on
-      (seed, e) and a resumed run repeats an uninterrupted one.
-    - CPU training gets an `AdaptiveThreadsHook` (the thread count that is fastest under the machine's
-      current load) unless the thread count is fixed (`OMP_NUM_THREADS`, `RGD3D_THREADS=N`) or the run is
-      deterministic.
+
+    It adds no hook of its own: the hooks a run gets are the config's (`configs/_base_/default_runtime.py`
+    lists the project's `EpochSeedHook` and `AdaptiveThreadsHook`).
     """
 
     def setup_env(self, env_cfg: Dict) -> None:
@@ -47,18 +42,6 @@ class RGD3DRunner(Runner):
                 module=model.to("cpu"), device_ids=None, broadcast_buffers=False,
                 find_unused_parameters=self.cfg.get("find_unused_parameters", False))
         return super().wrap_model(model_wrapper_cfg, model)
-
-    def register_hooks(self, default_hooks=None, custom_hooks=None) -> None:
-        custom_hooks = list(custom_hooks or [])
-        names = [h.get("type") if isinstance(h, dict) else type(h).__name__ for h in custom_hooks]
-        names = [n.__name__ if isinstance(n, type) else n for n in names]
-        if "EpochSeedHook" not in names:
-            custom_hooks.append(dict(type=EpochSeedHook))
-        deterministic = bool((self._randomness_cfg or {}).get("deterministic"))
-        if ("AdaptiveThreadsHook" not in names and thread_count_is_adaptive() and not deterministic
-                and not torch.cuda.is_available()):
-            custom_hooks.append(dict(type=AdaptiveThreadsHook))
-        super().register_hooks(default_hooks, custom_hooks)
 
     @master_only
     def save_checkpoint(self, out_dir: str, filename: str, file_client_args=None, **kwargs) -> None:

@@ -34,7 +34,7 @@ class EpochSeedHook(Hook):
     the uninterrupted run, which had consumed e epochs of random numbers. Making the state a function of
     (seed, epoch) makes `--resume` reproduce the uninterrupted losses, and gives each epoch and each
     data-loader worker its own stream (mmengine's `worker_init_fn` repeats the same one every epoch).
-    `RGD3DRunner` registers this hook itself.
+    Named in `configs/_base_/default_runtime.py`, so every run of the project's configs has it.
     """
 
     priority = "VERY_HIGH"

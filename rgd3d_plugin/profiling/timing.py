@@ -5,6 +5,7 @@ The authors' `timing.py` (ref §29) times `model(...)` per frame between two `cu
 every timed frame counts once, stage times come from a second, separate pass (the extra synchronisations
 at stage boundaries never touch the fps figure), and CPU and CUDA share the code.
 """
+import statistics
 import time
 from typing import Callable, Dict, List, Sequence
 
@@ -43,6 +44,42 @@ def time_calls(fn: Callable[[object], object], inputs: Sequence, device: torch.d
         synchronize(device)
         times.append(time.perf_counter() - start)
     return times
+
+
+def fastest(fn: Callable[[], object], reps: int, device="cpu", warmup: bool = True) -> float:
+    """The best wall time of `fn()` over `reps` calls, in seconds, each bracketed by device synchronisations.
+
+    On a shared machine the fastest call is the least disturbed one. `warmup` makes one untimed call first.
+    """
+    if reps < 1:
+        raise ValueError(f"reps must be >= 1, got {reps}")
+    device = torch.device(device)
+    if warmup:
+        fn()
+        synchronize(device)
+    times = []
+    for _ in range(reps):
+        synchronize(device)
+        start = time.perf_counter()
+        fn()
+        synchronize(device)
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def median_cuda_seconds(fn: Callable[[], object], reps: int = 20) -> float:
+    """The median of CUDA-event timings of `fn()` over `reps` calls after one warm-up call, in seconds."""
+    fn()
+    torch.cuda.synchronize()
+    times = []
+    for _ in range(reps):
+        start, end = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+        start.record()
+        fn()
+        end.record()
+        end.synchronize()
+        times.append(start.elapsed_time(end) / 1e3)
+    return statistics.median(times)
 
 
 def time_interleaved(fns: Sequence[Callable[[object], object]], inputs: Sequence[Sequence], device: torch.device,

@@ -3,8 +3,9 @@
 Each round keeps, in every row at once, the best candidate still standing and removes the candidates it
 suppresses, so min(K, post_max_size) rounds give the greedy answer truncated to post_max_size, with no host
 sync. A round compares one candidate per row with the others, so the work is O(post_max_size K), never a
-K x K matrix. `circle_nms_ref` is the reference of the compiled `circle_nms`; the rounds unroll under
-torch.export, which is why the compiled op exists.
+K x K matrix. It is production code, not only a reference: the heads' `rotated_nms` runs it (by rotated IoU),
+and `circle_nms_ref.py`, the reference of the compiled `circle_nms`, runs it by centre distance; the rounds
+unroll under torch.export, which is why the compiled `circle_nms` exists.
 """
 from typing import Callable
 
@@ -38,14 +39,3 @@ def greedy_suppression(suppresses: Callable[[torch.Tensor], torch.Tensor], valid
         keep |= chosen & picked
         remaining &= ~((suppresses(first) | chosen) & picked)
     return keep
-
-
-def circle_nms_ref(centers: torch.Tensor, valid: torch.Tensor, dist_thresh: float, post_max_size: int) -> torch.Tensor:
-    """`circle_nms` by `greedy_suppression`: candidate j falls when a kept i < j has |c_i - c_j|^2 <= dist_thresh
-    (compared in the centres' dtype)."""
-
-    def suppresses(first: torch.Tensor) -> torch.Tensor:
-        centre = centers.gather(1, first.unsqueeze(-1).expand(-1, 1, 2))  # [B, 1, 2]
-        return (centers - centre).square().sum(-1) <= dist_thresh
-
-    return greedy_suppression(suppresses, valid, post_max_size)

@@ -11,7 +11,7 @@ for a descheduled thread, and a demo training step goes from 0.15 s to 7 s. The 
   machine where another job holds a core.
 
 OpenMP reads these variables once, when torch is imported: a shell entry point exports them
-(`eval "$(python -m rgd3d_plugin.utils.threads)"`), a Python tool calls `apply_thread_policy()` first
+(`eval "$(python -m rgd3d_plugin.runtime.threads)"`), a Python tool calls `apply_thread_policy()` first
 thing under `if __name__ == "__main__":`, which re-executes the process once if torch is already loaded.
 
 The user overrides it: any of `OMP_WAIT_POLICY`, `GOMP_SPINCOUNT`, `OMP_NUM_THREADS` set by the user is
@@ -86,7 +86,7 @@ def apply_thread_policy() -> None:
 
 
 def shell_exports(environ: Optional[Mapping[str, str]] = None) -> str:
-    """`export NAME=value` lines of the policy, for `eval "$(python -m rgd3d_plugin.utils.threads)"`."""
+    """`export NAME=value` lines of the policy, for `eval "$(python -m rgd3d_plugin.runtime.threads)"`."""
     return "".join(f"export {name}={shlex.quote(value)}\n" for name, value in thread_policy_env(environ).items())
 
 
@@ -94,4 +94,4 @@ if __name__ == "__main__":
     try:
         sys.stdout.write(shell_exports())
     except ValueError as err:
-        sys.exit(f"rgd3d_plugin.utils.threads: {err}")
+        sys.exit(f"rgd3d_plugin.runtime.threads: {err}")

@@ -6,9 +6,10 @@ from typing import Optional, Sequence
 
 from mmengine.config import Config, DictAction
 
+from rgd3d_plugin.apis.model_building import load_config
 from rgd3d_plugin.engine.runner import RGD3DRunner
 from rgd3d_plugin.registry import RUNNERS
-from rgd3d_plugin.utils.checkpoint_loading import UNSAFE_ENV
+from rgd3d_plugin.runtime.checkpoint_loading import UNSAFE_ENV
 
 
 def add_unsafe_checkpoint_argument(parser: argparse.ArgumentParser) -> None:
@@ -50,10 +51,7 @@ def load_run_config(args: argparse.Namespace) -> Config:
     Raises:
         FileNotFoundError: if the config file does not exist.
     """
-    if not osp.isfile(args.config):
-        raise FileNotFoundError(f"config {args.config} does not exist")
-    cfg = Config.fromfile(args.config)
-    cfg.merge_from_dict(args.cfg_options)
+    cfg = load_config(args.config, args.cfg_options, log_level=None)
     cfg.launcher = args.launcher
     if args.work_dir is not None:
         cfg.work_dir = args.work_dir
