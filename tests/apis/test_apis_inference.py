@@ -1,6 +1,5 @@
 """init_detector / inference_detector: the same predictions as the dataset path of tools/test.py, every frame
 format, the camera crop, and a clear error for every bad input."""
-import pathlib
 
 import numpy as np
 import pytest

@@ -3,7 +3,6 @@ KITTI geometry written out here, and their errors."""
 import json
 import math
 import os
-import pathlib
 import subprocess
 import sys
 

@@ -101,10 +101,7 @@ def test_a_missing_field_is_named_with_the_fields_present(tmp_path):
      r"PCD header says POINTS 3 but WIDTH x HEIGHT = 2"),
 ])
 def test_malformed_files_name_the_file_and_the_problem(tmp_path, body, message):
-    path = tmp_path / "bad.pcd"
-    path.write_text(body)
-    with pytest.raises(ValueError, match=r"bad\.pcd.*" + message):
-        read_pcd(str(path))
+    _assert_refused(tmp_path, body, r"bad\.pcd.*" + message)
 
 
 _XYZ = _header(("x", "y", "z"), (4, 4, 4), "FFF", (1, 1, 1), 1, "binary")
@@ -131,9 +128,14 @@ _XYZ = _header(("x", "y", "z"), (4, 4, 4), "FFF", (1, 1, 1), 1, "binary")
      r"binary PCD data holds 0 bytes, but 1000000000000 points of 12 bytes need 12000000000000"),
 ])
 def test_every_malformed_header_names_the_file(tmp_path, body, message):
+    _assert_refused(tmp_path, body, r"bad\.pcd: .*" + message)
+
+
+def _assert_refused(tmp_path, body: str, pattern: str) -> None:
+    """Writes `body` as bad.pcd and asserts that reading it raises a ValueError matching `pattern`."""
     path = tmp_path / "bad.pcd"
     path.write_text(body)
-    with pytest.raises(ValueError, match=r"bad\.pcd: .*" + message):
+    with pytest.raises(ValueError, match=pattern):
         read_pcd(str(path))
 
 

@@ -11,7 +11,8 @@ from mmengine.runner.checkpoint import CheckpointLoader
 from mmengine.visualization import TensorboardVisBackend
 
 from rgd3d_plugin.engine.hooks.epoch_seed_hook import derive_seed, seed_everything
-from rgd3d_plugin.engine.runner.checkpoint_files import find_resumable_checkpoint, partial_name, publish
+from rgd3d_plugin.engine.runner.checkpoint_files import find_resumable_checkpoint, partial_name
+from rgd3d_plugin.runtime.atomic_write import publish
 from rgd3d_plugin.engine.runner.cpu_distributed import init_cpu_process_group
 from rgd3d_plugin.visualization.vis_backend import OptionalTensorboardVisBackend
 

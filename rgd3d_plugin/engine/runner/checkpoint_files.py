@@ -1,14 +1,12 @@
-"""Crash-safe checkpoint files: publish by rename, and find the newest complete checkpoint of a run."""
+"""Crash-safe checkpoint files: the name a checkpoint is written under before `runtime.atomic_write.publish`
+renames it (a kill at any moment leaves the previous file or the complete new one), and the newest complete
+checkpoint of a run."""
 import os
 import os.path as osp
 import re
 from typing import Optional
 
 from mmengine.logging import print_log
-
-# The Runner writes each checkpoint to `partial_name(...)`, then `publish`es it under its final name: a kill
-# at any moment leaves the previous file or the complete new one, never a truncated one.
-from rgd3d_plugin.runtime.atomic_write import publish  # noqa: F401
 
 # What mmengine's CheckpointHook names its files (filename_tmpl 'epoch_{}.pth' / 'iter_{}.pth').
 _CKPT_NAME = re.compile(r"^(epoch|iter)_(\d+)\.pth$")
