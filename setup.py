@@ -11,6 +11,7 @@ import shutil
 
 from setuptools import setup
 from setuptools.command.build_py import build_py
+from setuptools.command.editable_wheel import editable_wheel
 
 # name -> extra compiler flags. Both with -fno-trapping-math: the vectorised alpha loops need it (same values).
 _CPU_CAPABILITIES = {"default": ["-fno-trapping-math"]}
@@ -77,14 +78,22 @@ def _cmdclass():
     return {"build_ext": BuildWithCpuCapabilities}
 
 
+# ---- Interpreter start-up hook: a .pth file at site-packages' top level imports rgd3d_plugin_startup.py at every
+# start-up, so that mmengine reads `rgd3d_plugin::` bases in a process that imported nothing of ours (the module's
+# docstring says how it stays cheap). A .pth runs in name order: this one sorts after setuptools'
+# `__editable__.*.pth`, whose finder serves the module in an editable install.
+STARTUP_PTH = "rgd3d_plugin_startup.pth"
+STARTUP_PTH_LINE = "import rgd3d_plugin_startup\n"
+
+
 # ---- Packaged configs: configs/ ships as rgd3d_plugin/.mim/configs, where mmengine resolves a config base
 # written `rgd3d_plugin::rgd3d/rgd3d_vod.py` (the layout mmdet3d uses for `mmdet3d::`; how mmengine finds the
 # folder: rgd3d_plugin/config_provider.py). mmengine also reads `.mim/model-index.yml` first; an empty index
 # sends every lookup to `.mim/configs/<path>`.
 class BuildPyWithConfigs(build_py):
-    """build_py that also copies the repository's configs/ into the built package (not in editable mode: there
-    the package is the repository's folder, whose .mim/configs is a link to configs/ and .mim/model-index.yml
-    the same empty index)."""
+    """build_py that also copies the repository's configs/ into the built package and writes the start-up .pth
+    beside it (not in editable mode: there the package is the repository's folder, whose .mim/configs is a link
+    to configs/ and .mim/model-index.yml the same empty index; EditableWheelWithStartupPth adds the .pth)."""
 
     def run(self) -> None:
         super().run()
@@ -96,6 +105,46 @@ class BuildPyWithConfigs(build_py):
         shutil.copytree(configs, os.path.join(mim, "configs"), ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         with open(os.path.join(mim, "model-index.yml"), "w", encoding="utf-8") as f:
             f.write("Import: []\n")
+        with open(os.path.join(self.build_lib, STARTUP_PTH), "w", encoding="utf-8") as f:
+            f.write(STARTUP_PTH_LINE)
+
+    def get_outputs(self, include_bytecode=True):
+        outputs = super().get_outputs(include_bytecode)
+        if getattr(self, "editable_mode", False):
+            return outputs
+        return outputs + [os.path.join(self.build_lib, STARTUP_PTH)]
 
 
-setup(ext_modules=_extensions(), cmdclass={**_cmdclass(), "build_py": BuildPyWithConfigs})
+class _WithStartupPth:
+    """An editable-install strategy of setuptools that also writes the start-up .pth into the wheel's top level."""
+
+    def __init__(self, strategy) -> None:
+        self._strategy = strategy
+
+    def __call__(self, wheel, files, mapping) -> None:
+        self._strategy(wheel, files, mapping)
+        wheel.writestr(STARTUP_PTH, STARTUP_PTH_LINE)  # the wheel's RECORD lists it: pip uninstalls it
+
+    def __enter__(self):
+        self._strategy.__enter__()
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self._strategy.__exit__(*exc_info)
+
+
+class EditableWheelWithStartupPth(editable_wheel):
+    """editable_wheel whose wheel also carries the start-up .pth.
+
+    setuptools builds a PEP 660 editable wheel from a finder and its own .pth only: build_py's extra outputs do
+    not reach it, whatever get_outputs says (its default, lenient strategy ignores them; the strict one links them
+    into build/, which is no site directory). The strategy, whichever mode picks it, writes the wheel's files, so
+    it gets one more. `_select_strategy` is setuptools' own (private) method: setuptools is pinned < 81, and
+    tests/packaging/test_startup_hook.py fails in an editable .venv that lacks the .pth."""
+
+    def _select_strategy(self, name, tag, build_lib):
+        return _WithStartupPth(super()._select_strategy(name, tag, build_lib))
+
+
+setup(ext_modules=_extensions(), cmdclass={**_cmdclass(), "build_py": BuildPyWithConfigs,
+                                          "editable_wheel": EditableWheelWithStartupPth})

@@ -8,7 +8,8 @@ once mmengine's checkpoint module is imported (now, or later), mmengine loads lo
 `load_from` on torch >= 2.6. It also names the package in mmengine's table of packages that provide
 configs (`mmengine.config.utils.MODULE2PACKAGE`, which mmengine checks before it resolves a base written
 `rgd3d_plugin::rgd3d/rgd3d_vod.py`; `rgd3d_plugin.config_provider` makes that work from an editable install
-as from a wheel). Without mmengine nothing is installed, and the package still imports.
+as from a wheel), unless the interpreter start-up hook of an installed package (`rgd3d_plugin_startup.py`)
+already did. Without mmengine nothing is installed, and the package still imports.
 """
 import warnings
 

@@ -4,7 +4,8 @@ checks one against the other (tests/test_architecture.py runs the checks).
 docs/architecture.md is the one place the rules and the layout are written: the table after the
 marker `<!-- import-rules -->` (which rooms each room may import, and which libraries a room never loads),
 the table after `<!-- import-light -->` (modules whose import loads neither torch nor mmengine) and the
-```text block after `<!-- layout -->` (every package and module of `rgd3d_plugin/`). Imports are read with
+```text block after `<!-- layout -->` (every package and module of `rgd3d_plugin/`), and the folders of tests/
+that mirror no package, after `<!-- test-folders -->`. Imports are read with
 `ast` from rgd3d_plugin/, tools/ and dev/: module-level and function-level imports both count, and every
 violation is reported with its file, line and level.
 """
@@ -15,7 +16,8 @@ import re
 import sys
 from typing import Dict, Iterable, List, Optional, Sequence, Set, Tuple
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
+from tests import REPO_ROOT
+
 DOC = REPO_ROOT / "docs" / "architecture.md"
 PACKAGE = "rgd3d_plugin"
 ROOT_ROOM = "__init__.py"  # the package's own __init__.py is a room of its own
@@ -228,23 +230,29 @@ def read_light_modules(text: str) -> Dict[str, frozenset]:
     return {row[0]: _names(row[1]) for row in _table_after("import-light", text)}
 
 
+def _text_block_after(marker: str, text: str) -> List[str]:
+    """The lines of the ```text block that follows `<!-- marker -->`."""
+    lines = text.splitlines()
+    tag = f"<!-- {marker} -->"
+    if tag not in lines:
+        raise ValueError(f"docs/architecture.md has no line {tag!r}")
+    start = lines.index(tag) + 1
+    while not lines[start].startswith("```"):
+        start += 1
+    end = start + 1
+    while end < len(lines) and not lines[end].startswith("```"):
+        end += 1
+    return lines[start + 1:end]
+
+
 def read_layout(text: str) -> Set[str]:
     """The paths the layout block names, relative to the repository root (`rgd3d_plugin/ops/dispatch.py`).
 
     An entry line is indented two spaces per level and starts with its names (`a.py, b.py` or `dir/`), then
     two spaces and what they hold; any other line continues the description above it.
     """
-    lines = text.splitlines()
-    tag = "<!-- layout -->"
-    if tag not in lines:
-        raise ValueError(f"docs/architecture.md has no line {tag!r}")
-    start = lines.index(tag) + 1
-    while not lines[start].startswith("```"):
-        start += 1
     names, stack = set(), []
-    for line in lines[start + 1:]:
-        if line.startswith("```"):
-            break
+    for line in _text_block_after("layout", text):
         entry = re.match(rf"^( *)({LAYOUT_NAME}(?:, {LAYOUT_NAME})*)(?:  |$)", line)
         if not entry:
             continue
@@ -260,8 +268,37 @@ def read_layout(text: str) -> Set[str]:
     return names
 
 
+def read_test_folders(text: str) -> Set[str]:
+    """The folders of tests/ beside the package's mirror: each line `tests/<name>/` of the ```text block after
+    `<!-- test-folders -->` (a line `tests/<room>/...` describes the mirror itself)."""
+    folders = set()
+    for line in _text_block_after("test-folders", text):
+        entry = re.match(r"^tests/([\w-]+)/(?:  |$)", line)
+        if entry:
+            folders.add(entry.group(1))
+    return folders
+
+
 # ---------------------------------------------------------------------------------------------------------
 # The checks: each returns its violations as sentences, empty when the tree keeps the rule
+
+
+def mirror_violations(repo_root: pathlib.Path, extras: Set[str]) -> List[str]:
+    """Folders of tests/ that mirror no package of rgd3d_plugin/ (same relative path) and are not one of
+    `extras`, and extras that do not exist."""
+    tests = repo_root / "tests"
+    problems = []
+    for folder in sorted(path for path in tests.rglob("*") if path.is_dir()):
+        relative = folder.relative_to(tests)
+        if any(part.startswith(".") or part == "__pycache__" for part in relative.parts) or relative.parts[0] in extras:
+            continue
+        if not (repo_root / PACKAGE / relative / "__init__.py").is_file():
+            problems.append(f"tests/{relative.as_posix()}/ mirrors no package of {PACKAGE}/ and is not named "
+                            "after <!-- test-folders --> in docs/architecture.md")
+    for name in sorted(extras):
+        if not (tests / name).is_dir():
+            problems.append(f"docs/architecture.md names tests/{name}/, which does not exist")
+    return problems
 
 
 def room_violations(found: Iterable[Import], modules: Dict[str, pathlib.Path],

@@ -1,4 +1,5 @@
-"""Shared test fixtures, and the skip policy of the whole suite (no_skip.py: RGD3D_NO_SKIP=1 forbids skips)."""
+"""Shared test fixtures (real sample frames, the quick demo, the VoD devkit), and the skip policy of the whole
+suite (no_skip.py: RGD3D_NO_SKIP=1 forbids skips)."""
 import os
 import pathlib
 import subprocess
@@ -6,11 +7,13 @@ import sys
 
 import pytest
 
-from no_skip import (pytest_configure, pytest_make_collect_report,  # noqa: F401 (pytest hooks)
-                     pytest_runtest_makereport, pytest_runtest_setup)
 from rgd3d_plugin.runtime.shared_data import SHARED_DATA_ENV, shared_data_dir
+from rgd3d_plugin.testing.vod_devkit import (DEVKIT_PYTHON_ENV, DEVKIT_REQUIRED_ENV, DEVKIT_SETUP_SCRIPT,
+                                             find_devkit_python)
+from tests import REPO_ROOT
+from tests.no_skip import (pytest_configure, pytest_make_collect_report,  # noqa: F401 (pytest hooks)
+                           pytest_runtest_makereport, pytest_runtest_setup)
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHARED_DATA = shared_data_dir(REPO_ROOT)
 DEMO_DIR_ENV = "RGD3D_DEMO_DIR"
 
@@ -52,3 +55,19 @@ def demo_dir(tmp_path_factory) -> pathlib.Path:
                            str(work_dir)], env=env, capture_output=True, text=True, timeout=1200, cwd=REPO_ROOT)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return work_dir
+
+
+@pytest.fixture(scope="session")
+def vod_devkit_python() -> str:
+    """`.devkit-venv/bin/python` of this checkout (or `$RGD3D_VOD_DEVKIT_PYTHON`), for the devkit-equality tests.
+
+    Skips when it does not exist, unless `RGD3D_REQUIRE_VOD_DEVKIT=1` (as in CI): then the tests fail.
+    """
+    python = find_devkit_python(REPO_ROOT)
+    if os.path.isfile(python):
+        return python
+    reason = (f"VoD devkit environment not found at {python}: create it with `bash {DEVKIT_SETUP_SCRIPT}` "
+              f"(or set {DEVKIT_PYTHON_ENV})")
+    if os.environ.get(DEVKIT_REQUIRED_ENV) == "1":
+        pytest.fail(f"{reason}; {DEVKIT_REQUIRED_ENV}=1 requires it", pytrace=False)
+    pytest.skip(reason)

@@ -6,9 +6,10 @@ import sys
 
 import pytest
 
-from architecture_rules import (DOC, PACKAGE, REPO_ROOT, cycle_violations, find_cycle, layout_violations,
-                                library_violations, light_import_violations, read_layout, read_light_modules,
-                                read_room_rules, room_of, room_violations, rooms_of_tree, scan, upward_allowances)
+from tests.architecture_rules import (DOC, PACKAGE, REPO_ROOT, cycle_violations, find_cycle, layout_violations,
+                                      library_violations, light_import_violations, mirror_violations, read_layout,
+                                      read_light_modules, read_room_rules, read_test_folders, room_of,
+                                      room_violations, rooms_of_tree, scan, upward_allowances)
 
 # ---------------------------------------------------------------------------------------------------------
 # The tree against docs/architecture.md
@@ -89,6 +90,11 @@ def test_light_modules_load_neither_torch_nor_mmengine(tree, doc_text):
 
 def test_the_layout_names_every_module(doc_text):
     problems = layout_violations(REPO_ROOT, read_layout(doc_text))
+    assert not problems, "\n".join(problems)
+
+
+def test_the_tests_mirror_the_package(doc_text):
+    problems = mirror_violations(REPO_ROOT, read_test_folders(doc_text))
     assert not problems, "\n".join(problems)
 
 
@@ -208,6 +214,21 @@ def test_the_layout_check_names_missing_and_stale_modules(fake_tree):
         "the layout of docs/architecture.md leaves out rgd3d_plugin/runtime/hooks.py",
         "the layout of docs/architecture.md leaves out rgd3d_plugin/testing/",
         "the layout of docs/architecture.md names rgd3d_plugin/ops/gone.py, which does not exist",
+    ]
+
+
+def test_the_mirror_check_names_stray_test_folders_and_missing_extras(fake_tree):
+    for folder in ("tests/ops", "tests/ops/kernels", "tests/toy", "tests/misc"):
+        (fake_tree / folder).mkdir(parents=True)
+    extras = read_test_folders("<!-- test-folders -->\n```text\ntests/<room>/  the mirror\ntests/toy/  a toy\n"
+                               "tests/gone/  removed\n```\n")
+    assert extras == {"toy", "gone"}
+    assert mirror_violations(fake_tree, extras) == [
+        "tests/misc/ mirrors no package of rgd3d_plugin/ and is not named after <!-- test-folders --> in "
+        "docs/architecture.md",
+        "tests/ops/kernels/ mirrors no package of rgd3d_plugin/ and is not named after <!-- test-folders --> in "
+        "docs/architecture.md",
+        "docs/architecture.md names tests/gone/, which does not exist",
     ]
 
 

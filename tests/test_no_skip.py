@@ -1,26 +1,24 @@
 """The skip policy of tests/no_skip.py, run on a tiny suite in a fresh pytest: with RGD3D_NO_SKIP=1 a skip fails,
 except where this machine lacks hardware (`skip_machine_lacks`, `machine_has`), and an expected failure stays one."""
 import os
-import pathlib
 import re
 import subprocess
 import sys
 import textwrap
 
-from no_skip import NO_SKIP_ENV
-
-TESTS_DIR = pathlib.Path(__file__).resolve().parent
+from tests import REPO_ROOT
+from tests.no_skip import NO_SKIP_ENV
 
 CONFTEST = f"""
 import sys
-sys.path.insert(0, {str(TESTS_DIR)!r})
-from no_skip import (pytest_configure, pytest_make_collect_report,  # noqa: F401 (pytest hooks)
-                     pytest_runtest_makereport, pytest_runtest_setup)
+sys.path.insert(0, {str(REPO_ROOT)!r})
+from tests.no_skip import (pytest_configure, pytest_make_collect_report,  # noqa: F401 (pytest hooks)
+                           pytest_runtest_makereport, pytest_runtest_setup)
 """
 
 SUITE = """
 import pytest
-from no_skip import machine_has, skip_machine_lacks
+from tests.no_skip import machine_has, skip_machine_lacks
 
 
 @pytest.fixture

@@ -2,7 +2,7 @@
 # Creates (once) .devkit-venv, an environment of its own for the View-of-Delft devkit (vod-tudelft 1.0.3 and
 # the numba it imports without declaring), and prints its python on the last line of stdout:
 #     DEVKIT_PYTHON="$(bash tools/setup_devkit_env.sh)"
-# The tests in tests/evaluation/test_eval_devkit.py find it there. Never install the devkit into .venv: it
+# The tests in tests/evaluation/test_devkit.py find it there. Never install the devkit into .venv: it
 # installs a top-level `tests` package that shadows ours. Safe to run again: it reuses what is there.
 set -euo pipefail
 REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -24,8 +24,9 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
   printf '%s' "$WANT" > "$STAMP"
 fi
 cd "$REPO_ROOT"
-# Checked from / so that the source tree on sys.path does not hide a missing install.
-if ! (cd / && python -c "import rgd3d_plugin, sys; sys.exit(0 if rgd3d_plugin.__file__.startswith('$REPO_ROOT/') else 1)") 2>/dev/null; then
+# Checked from / so that the source tree on sys.path does not hide a missing install; an install older than the
+# start-up hook (rgd3d_plugin_startup.pth, docs/drop_in.md) is redone.
+if ! (cd / && python -c "import rgd3d_plugin, sys; sys.exit(0 if rgd3d_plugin.__file__.startswith('$REPO_ROOT/') and 'rgd3d_plugin_startup' in sys.modules else 1)") 2>/dev/null; then
   echo "[setup] installing rgd3d_plugin (editable)"
   python -m pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e .
 fi

@@ -58,7 +58,9 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
   printf '%s' "$WANT" > "$STAMP"
 fi
 
-if ! (cd / && python -c "import rgd3d_plugin, sys; sys.exit(0 if rgd3d_plugin.__file__.startswith('$REPO_ROOT/') else 1)") 2>/dev/null; then
+# Redone for an install older than the start-up hook (rgd3d_plugin_startup.pth): mmdet3d's tools/train.py
+# reads a `rgd3d_plugin::` base before the config's custom_imports run.
+if ! (cd / && python -c "import rgd3d_plugin, sys; sys.exit(0 if rgd3d_plugin.__file__.startswith('$REPO_ROOT/') and 'rgd3d_plugin_startup' in sys.modules else 1)") 2>/dev/null; then
   echo "[mmdet3d-env] installing rgd3d_plugin (editable)"
   "${PIP[@]}" --no-build-isolation --no-deps -e .
 fi

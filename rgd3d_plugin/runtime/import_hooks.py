@@ -4,16 +4,18 @@
 is absent: the checkpoint loader is installed when mmengine's checkpoint module is first imported (or at
 once, if it already is). A one-shot finder at the front of `sys.meta_path` wraps that module's loader
 (the finder and loader protocols of importlib: `find_spec`, `create_module`, `exec_module`).
+
+The interpreter start-up hook (`rgd3d_plugin_startup.py`) loads this module too, so that it imports only what
+start-up has loaded already: no typing or collections.abc (hence callbacks without a type hint), and
+importlib.util (~8 ms in a bare venv) only once a finder fires.
 """
-import importlib.util
 import sys
-from typing import Callable
 
 
 class _RunAfterLoader:
     """Executes the module with its own loader, then calls `callback(module)`."""
 
-    def __init__(self, loader, callback: Callable) -> None:
+    def __init__(self, loader, callback) -> None:
         self._loader = loader
         self._callback = callback
 
@@ -31,7 +33,7 @@ class _RunAfterLoader:
 class _AfterImportFinder:
     """Finds `name` with the other finders and wraps its loader; removes itself on first use."""
 
-    def __init__(self, name: str, callback: Callable) -> None:
+    def __init__(self, name: str, callback) -> None:
         self.name = name
         self._callback = callback
 
@@ -39,13 +41,15 @@ class _AfterImportFinder:
         if fullname != self.name:
             return None
         sys.meta_path.remove(self)
+        import importlib.util
+
         module_spec = importlib.util.find_spec(fullname)
         if module_spec is not None and module_spec.loader is not None:
             module_spec.loader = _RunAfterLoader(module_spec.loader, self._callback)
         return module_spec
 
 
-def call_after_import(name: str, callback: Callable) -> None:
+def call_after_import(name: str, callback) -> None:
     """Calls `callback(module)` once `name` is imported: now if it already is, else right after its import.
 
     A second registration for a name that is still awaited is ignored (the first callback runs).

@@ -3,7 +3,7 @@ import logging
 
 import pytest
 import torch
-from apis_helpers import DEMO_CONFIG
+from tests.apis.helpers import DEMO_CONFIG
 from mmengine.logging import MMLogger
 
 

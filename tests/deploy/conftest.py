@@ -1,10 +1,10 @@
 """Fixtures of the deployment tests: the quick demo's checkpoint, exported packages (one export each per
-session: AOTInductor compiles for about a minute on 2 cores). The helpers are in deploy_helpers.py."""
+session: AOTInductor compiles for about a minute on 2 cores). The helpers are in helpers.py."""
 import pathlib
 
 import pytest
 import torch
-from deploy_helpers import DEMO_CONFIG, PILLAR_CONFIG, run_tool
+from tests.deploy.helpers import DEMO_CONFIG, PILLAR_CONFIG, run_tool
 
 
 @pytest.fixture(scope="session")
@@ -28,7 +28,7 @@ def pillar_model_and_package(tmp_path_factory):
     Random weights give near-constant heatmaps: every score lies within 2e-4 of the 0.1 threshold, with
     groups of 30 exactly equal ones, so the greedy NMS's choice among them follows the last bit of rounding.
     The boxes are compared with the same function as the package computes, then; that the rewrites keep the
-    head's maps is tested on their own (test_deploy_rewrite.py), and the trained demo package is compared
+    head's maps is tested on their own (test_rewrite.py), and the trained demo package is compared
     with the original model."""
     from rgd3d_plugin.apis import init_detector
     from rgd3d_plugin.apis.pipeline import FramePipeline

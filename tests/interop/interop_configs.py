@@ -15,7 +15,7 @@ import pathlib
 
 from mmengine.config import Config, ConfigDict
 
-from interop_frames import TJ4D_RANGE, VOD_RANGE
+from tests.interop.interop_frames import TJ4D_RANGE, VOD_RANGE
 
 CENTERPOINT = "mmdet3d::centerpoint/centerpoint_pillar02_second_secfpn_head-circlenms_8xb4-cyclic-20e_nus-3d.py"
 POINTPILLARS = "mmdet3d::pointpillars/pointpillars_hv_secfpn_8xb6-160e_kitti-3d-car.py"

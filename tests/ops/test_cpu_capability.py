@@ -3,8 +3,8 @@ import platform
 
 import pytest
 import torch
-from cpu_capabilities import cpu_flags, runnable_capabilities, splat_workload
-from no_skip import machine_has, skip_machine_lacks
+from tests.no_skip import machine_has, skip_machine_lacks
+from tests.ops.cpu_capabilities import cpu_flags, runnable_capabilities, splat_workload
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info
 

@@ -1,13 +1,13 @@
 """The one backend rule of every op (`dispatch.select_backend`), in a process where `rgd3d_plugin._C` is missing:
 `backend='auto'` runs the pure-PyTorch reference after one warning per op, a compiled backend by name raises."""
 import json
-import pathlib
 import subprocess
 import sys
 
 import torch
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info, circle_nms, radius_neighbors
+from tests import REPO_ROOT
 
 # Runs the three ops twice each with backend='auto' and once with backend='cpu' with the library blocked, and
 # saves the outputs and what was warned and raised.
@@ -19,7 +19,7 @@ class Block(importlib.abc.MetaPathFinder):
 sys.meta_path.insert(0, Block())
 import torch
 sys.path.insert(0, sys.argv[2])
-from test_dispatch_rule import CALLS
+from tests.ops.test_dispatch_rule import CALLS
 outputs, raised = {}, {}
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
@@ -60,7 +60,7 @@ CALLS = {"bev_gaussian_splat": _splat, "radius_neighbors": _radius, "circle_nms"
 
 def test_auto_runs_the_reference_with_one_warning_and_a_named_backend_raises(tmp_path):
     out = tmp_path / "run"
-    subprocess.run([sys.executable, "-c", _WITHOUT_LIBRARY, str(out), str(pathlib.Path(__file__).parent)], check=True)
+    subprocess.run([sys.executable, "-c", _WITHOUT_LIBRARY, str(out), str(REPO_ROOT)], check=True)
     report = json.loads(out.with_suffix(".json").read_text())
     outputs = torch.load(out.with_suffix(".pt"))
     for name, call in CALLS.items():

@@ -4,7 +4,7 @@ import torch
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info, require_backend
 
-from no_skip import machine_has
+from tests.no_skip import machine_has
 
 RANGE, SHAPE = (0.0, -4.0, 8.0, 4.0), (16, 16)
 

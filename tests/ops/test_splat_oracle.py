@@ -4,8 +4,8 @@ Every test runs once per CPU code path this machine has (baseline and AVX2, see 
 """
 import pytest
 import torch
-from cpu_capabilities import runnable_capabilities
-from splat_oracle import oracle_splat
+from tests.ops.cpu_capabilities import runnable_capabilities
+from tests.ops.splat_oracle import oracle_splat
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info
 

@@ -3,7 +3,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cpu_capabilities import splat_workload
+from tests.ops.cpu_capabilities import splat_workload
 
 from rgd3d_plugin.ops import bev_gaussian_splat
 

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
+from tests import REPO_ROOT
 
 
 def test_project_venv_has_no_mmcv_mmdet_or_mmdet3d():

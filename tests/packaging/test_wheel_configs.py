@@ -3,9 +3,9 @@
 Builds an sdist (so MANIFEST.in is exercised) and a wheel from it, installs the wheel into a throw-away venv
 that borrows this interpreter's site-packages through a .pth file (torch, mmengine, ... are not installed a
 second time), and from a directory outside the repository builds the model of docs/drop_in.md's `installed`
-snippet and runs one training step.
+snippet and runs one training step, and reads a `rgd3d_plugin::` base in a process that imported only mmengine
+(the start-up hook, tests/packaging/startup_probe.py).
 """
-import json
 import math
 import os
 import pathlib
@@ -17,15 +17,15 @@ import zipfile
 
 import pytest
 
-from rgd3d_plugin.testing.scripts import load_script
+from tests import REPO_ROOT
+from tests.packaging.config_results import result_line
+from tests.interop.doc_configs import config_snippets
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
 
 
 def _doc_snippets():
-    doc_configs = load_script(REPO_ROOT / "tests" / "interop" / "doc_configs.py")
-    return doc_configs.config_snippets(REPO_ROOT / "docs" / "drop_in.md")
+    return config_snippets(REPO_ROOT / "docs" / "drop_in.md")
 
 
 def _run(cmd, cwd, env=None):
@@ -36,7 +36,7 @@ def _run(cmd, cwd, env=None):
 
 def _clean_env():
     """This environment without anything that would put the source tree on the path."""
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "RGD3D_NO_STARTUP_HOOK")}
     env["OMP_NUM_THREADS"] = "1"
     return env
 
@@ -61,6 +61,9 @@ def test_wheel_holds_every_config_and_the_op_library(wheel):
     assert not missing, missing
     assert "rgd3d_plugin/.mim/model-index.yml" in names  # mmengine reads it before `.mim/configs/<path>`
     assert any(n.startswith("rgd3d_plugin/_C") and n.endswith(".so") for n in names)
+    # The start-up hook at the wheel's top level, which installs into site-packages itself.
+    assert {"rgd3d_plugin_startup.pth", "rgd3d_plugin_startup.py"} <= names
+    assert zipfile.ZipFile(wheel).read("rgd3d_plugin_startup.pth") == b"import rgd3d_plugin_startup\n"
 
 
 USER_SCRIPT = textwrap.dedent("""
@@ -98,26 +101,53 @@ USER_SCRIPT = textwrap.dedent("""
 """)
 
 
-def test_config_outside_the_repository_builds_and_trains_from_the_installed_package(wheel, tmp_path):
-    snippet = [s for s in _doc_snippets() if s.target == "installed"]
-    assert len(snippet) == 1
-    venv = tmp_path / "venv"
-    _run([sys.executable, "-m", "venv", "--without-pip", venv], cwd=tmp_path)
+@pytest.fixture(scope="module")
+def installed(wheel, tmp_path_factory):
+    """(python, site-packages) of a throw-away venv with the wheel installed."""
+    root = tmp_path_factory.mktemp("installed")
+    venv = root / "venv"
+    _run([sys.executable, "-m", "venv", "--without-pip", venv], cwd=root)
     python = venv / "bin" / "python"
     site = pathlib.Path(_run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                             cwd=tmp_path).stdout.strip())
+                             cwd=root).stdout.strip())
     # Borrow torch, mmengine, numpy, ... from this interpreter; the plugin itself comes only from the wheel.
+    # A path line: the borrowed folder's own .pth files (this .venv's editable install and hook) do not run.
     (site / "borrowed_site_packages.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     # --ignore-installed: with --prefix, pip would otherwise uninstall this interpreter's own rgd3d_plugin.
     _run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-index", "--ignore-installed",
-          "--prefix", venv, wheel], cwd=tmp_path, env=_clean_env())
+          "--prefix", venv, wheel], cwd=root, env=_clean_env())
+    return python, site
+
+
+def test_config_outside_the_repository_builds_and_trains_from_the_installed_package(installed, tmp_path):
+    snippet = [s for s in _doc_snippets() if s.target == "installed"]
+    assert len(snippet) == 1
+    python, site = installed
     project = tmp_path / "my_project"
     (project / "configs").mkdir(parents=True)
     (project / "configs" / "my_experiment.py").write_text(snippet[0].text)
     (project / "train_one_step.py").write_text(USER_SCRIPT)
     proc = _run([python, "train_one_step.py", site], cwd=project, env=_clean_env())
-    result = json.loads([ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")][-1][len("RESULT "):])
+    result = result_line(proc.stdout)
     assert result["loss_weight"] == 0.5  # the user's override on top of the packaged base
     assert result["packaged"] and all(pathlib.Path(p).is_relative_to(site) for p in result["packaged"])
     assert result["loss"]["loss"] > 0 and all(math.isfinite(v) for v in result["loss"].values())  # no NaN, no inf
     assert result["changed"] > 0  # the step updated the model
+
+
+def test_the_start_up_hook_reads_a_base_in_a_process_that_imported_only_mmengine(installed, tmp_path):
+    python, site = installed
+    (tmp_path / "my_experiment.py").write_text(
+        "_base_ = ['rgd3d_plugin::_base_/models/rgd3d_vod.py']\n"
+        "model = dict(pts_bbox_head=dict(loss_gaussian=dict(loss_weight=0.5)))\n")
+    proc = _run([python, REPO_ROOT / "tests" / "packaging" / "startup_probe.py", "my_experiment.py",
+                 REPO_ROOT / "configs" / "_base_" / "models" / "rgd3d_vod.py"], cwd=tmp_path, env=_clean_env())
+    result = result_line(proc.stdout)
+    assert result["at_start_up"] == ["rgd3d_plugin_startup", "rgd3d_plugin_startup.config_provider",
+                                     "rgd3d_plugin_startup.import_hooks"]
+    assert all(pathlib.Path(f).is_relative_to(site) for f in result["files"].values()), result["files"]
+    assert result["entry"] == "rgd3d_plugin_startup.config_provider"
+    assert result["error"] is None and "rgd3d_plugin" not in result["after_read"]
+    user, ours = result["user"]["model"], result["reference"]["model"]
+    assert user["_scope_"] == "rgd3d_plugin" and user["pts_bbox_head"]["loss_gaussian"]["loss_weight"] == 0.5
+    assert user["type"] == ours["type"] and set(user) - {"_scope_"} == set(ours)  # the packaged copy of the base

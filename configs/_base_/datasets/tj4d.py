@@ -37,12 +37,13 @@ test_pipeline = [  # ref §7
     dict(type='Pack3DDetInputs', keys=['points']),
 ]
 
+# The loaders collate with mmengine's default, pseudo_collate; not written here, because from a
+# `rgd3d_plugin::` base mmengine would hand the base's `_scope_` to it as an argument.
 train_dataloader = dict(
     batch_size=8,  # ref §5
     num_workers=0,
     persistent_workers=False,
     sampler=dict(type='DefaultSampler', shuffle=True),
-    collate_fn=dict(type='pseudo_collate'),
     dataset=dict(type=dataset_type, data_root=data_root, ann_file=info_prefix + '_infos_train.pkl',
                  metainfo=metainfo, pipeline=train_pipeline, test_mode=False, filter_empty_gt=True))
 val_dataloader = dict(
@@ -51,7 +52,6 @@ val_dataloader = dict(
     persistent_workers=False,
     drop_last=False,
     sampler=dict(type='DefaultSampler', shuffle=False),
-    collate_fn=dict(type='pseudo_collate'),
     # the authors validate on test (ref §1)
     dataset=dict(type=dataset_type, data_root=data_root, ann_file=info_prefix + '_infos_test.pkl',
                  metainfo=metainfo, pipeline=test_pipeline, test_mode=True))

@@ -34,12 +34,13 @@ test_pipeline = [  # ref §7 (MultiScaleFlipAug3D at scale 1 without flips is th
     dict(type='Pack3DDetInputs', keys=['points']),
 ]
 
+# The loaders collate with mmengine's default, pseudo_collate; not written here, because from a
+# `rgd3d_plugin::` base mmengine would hand the base's `_scope_` to it as an argument.
 train_dataloader = dict(
     batch_size=8,  # ref §5
     num_workers=0,  # the authors load in the main process (ref §5)
     persistent_workers=False,
     sampler=dict(type='DefaultSampler', shuffle=True),
-    collate_fn=dict(type='pseudo_collate'),
     dataset=dict(type=dataset_type, data_root=data_root, ann_file=info_prefix + '_infos_train.pkl',
                  metainfo=metainfo, pipeline=train_pipeline, test_mode=False, filter_empty_gt=True))
 val_dataloader = dict(
@@ -48,7 +49,6 @@ val_dataloader = dict(
     persistent_workers=False,
     drop_last=False,
     sampler=dict(type='DefaultSampler', shuffle=False),
-    collate_fn=dict(type='pseudo_collate'),
     # VoD's test split has no labels: the authors validate and test on val (ref §1)
     dataset=dict(type=dataset_type, data_root=data_root, ann_file=info_prefix + '_infos_val.pkl',
                  metainfo=metainfo, pipeline=test_pipeline, test_mode=True))
