@@ -1,5 +1,10 @@
 """Builds `rgd3d_plugin._C`: every op under csrc/ops, CPU always, CUDA when available or FORCE_CUDA=1.
 
+`RGD3D_WITH_OPS=0` (as mmcv's MMCV_WITH_OPS=0) builds the package without the op library: the set-up scripts
+install editable that way, then build the library in place once with `python setup.py build_ext --inplace`,
+whose ninja state in build/ makes the next build incremental (an editable install compiles in a throw-away
+folder, which would compile everything twice).
+
 The sources under csrc/ops/cpu/capability/ are compiled once per CPU capability, as ATen builds its CPU kernels:
 baseline flags, and on x86-64 again with -mavx2 -mfma, each into its own namespace (RGD3D_CPU_CAPABILITY); the
 library picks one at run time (csrc/ops/cpu/cpu_capability.h). This works with GCC and clang alike.
@@ -146,5 +151,7 @@ class EditableWheelWithStartupPth(editable_wheel):
         return _WithStartupPth(super()._select_strategy(name, tag, build_lib))
 
 
-setup(ext_modules=_extensions(), cmdclass={**_cmdclass(), "build_py": BuildPyWithConfigs,
-                                          "editable_wheel": EditableWheelWithStartupPth})
+# RGD3D_WITH_OPS=0: the package without its op library (the module docstring says when).
+_WITH_OPS = os.environ.get("RGD3D_WITH_OPS", "1") != "0"
+setup(ext_modules=_extensions() if _WITH_OPS else [], cmdclass={**_cmdclass(), "build_py": BuildPyWithConfigs,
+                                                              "editable_wheel": EditableWheelWithStartupPth})

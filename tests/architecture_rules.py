@@ -301,6 +301,20 @@ def mirror_violations(repo_root: pathlib.Path, extras: Set[str]) -> List[str]:
     return problems
 
 
+def missing_mirror_violations(repo_root: pathlib.Path) -> List[str]:
+    """Packages of rgd3d_plugin/ (each folder with an `__init__.py`) whose mirror folder of tests/ holds no
+    `test_*.py` file, at any depth."""
+    package = repo_root / PACKAGE
+    problems = []
+    for init in python_files(package):
+        if init.name != "__init__.py" or init.parent == package:
+            continue
+        relative = init.parent.relative_to(package).as_posix()
+        if not any((repo_root / "tests" / relative).rglob("test_*.py")):
+            problems.append(f"{PACKAGE}/{relative}/ has no tests: tests/{relative}/ holds no test_*.py file")
+    return problems
+
+
 def room_violations(found: Iterable[Import], modules: Dict[str, pathlib.Path],
                     rules: Dict[str, RoomRule]) -> List[str]:
     """Imports of a room the importing room may not import, a private module of another room, or a room

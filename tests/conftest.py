@@ -1,5 +1,6 @@
-"""Shared test fixtures (real sample frames, the quick demo, the VoD devkit), and the skip policy of the whole
-suite (no_skip.py: RGD3D_NO_SKIP=1 forbids skips)."""
+"""Shared test fixtures (real sample frames, the quick demo, the VoD devkit), the skip policy of the whole
+suite (no_skip.py: RGD3D_NO_SKIP=1 forbids skips) and its split across xdist workers (parallel.py)."""
+import fcntl
 import os
 import pathlib
 import subprocess
@@ -13,6 +14,7 @@ from rgd3d_plugin.testing.vod_devkit import (DEVKIT_PYTHON_ENV, DEVKIT_REQUIRED_
 from tests import REPO_ROOT
 from tests.no_skip import (pytest_configure, pytest_make_collect_report,  # noqa: F401 (pytest hooks)
                            pytest_runtest_makereport, pytest_runtest_setup)
+from tests.parallel import pytest_collection_modifyitems  # noqa: F401 (pytest hook)
 
 SHARED_DATA = shared_data_dir(REPO_ROOT)
 DEMO_DIR_ENV = "RGD3D_DEMO_DIR"
@@ -45,16 +47,30 @@ def tj4d_sample(shared_data) -> pathlib.Path:
 @pytest.fixture(scope="session")
 def demo_dir(tmp_path_factory) -> pathlib.Path:
     """$RGD3D_DEMO_DIR (the work dir of a finished `python tools/demo.py --quick`, as CI sets it), else a quick
-    demo run once per session (minutes on 2 cores)."""
+    demo run once per session (minutes on 2 cores): under xdist, the first worker to need it runs it in the
+    folder the workers share, and the others wait for it (a file lock) and reuse it."""
     given = os.environ.get(DEMO_DIR_ENV)
     if given and (pathlib.Path(given) / "metrics.json").is_file():
         return pathlib.Path(given)
-    work_dir = tmp_path_factory.mktemp("demo")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo.py"), "--quick", "--work-dir",
-                           str(work_dir)], env=env, capture_output=True, text=True, timeout=1200, cwd=REPO_ROOT)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    shared = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = shared.parent  # the run's folder above every worker's own
+    work_dir = shared / "quick_demo"
+    with open(shared / "quick_demo.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (work_dir / "metrics.json").is_file():
+            env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]))
+            proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo.py"), "--quick", "--work-dir",
+                                   str(work_dir)], env=env, capture_output=True, text=True, timeout=1200,
+                                  cwd=REPO_ROOT)
+            assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return work_dir
+
+
+@pytest.fixture(scope="session")
+def demo_checkpoint(demo_dir) -> pathlib.Path:
+    """The quick demo's last checkpoint."""
+    return pathlib.Path((demo_dir / "train" / "last_checkpoint").read_text().strip())
 
 
 @pytest.fixture(scope="session")

@@ -7,9 +7,10 @@ import sys
 import pytest
 
 from tests.architecture_rules import (DOC, PACKAGE, REPO_ROOT, cycle_violations, find_cycle, layout_violations,
-                                      library_violations, light_import_violations, mirror_violations, read_layout,
-                                      read_light_modules, read_room_rules, read_test_folders, room_of,
-                                      room_violations, rooms_of_tree, scan, upward_allowances)
+                                      library_violations, light_import_violations, mirror_violations,
+                                      missing_mirror_violations, read_layout, read_light_modules, read_room_rules,
+                                      read_test_folders, room_of, room_violations, rooms_of_tree, scan,
+                                      upward_allowances)
 
 # ---------------------------------------------------------------------------------------------------------
 # The tree against docs/architecture.md
@@ -94,7 +95,7 @@ def test_the_layout_names_every_module(doc_text):
 
 
 def test_the_tests_mirror_the_package(doc_text):
-    problems = mirror_violations(REPO_ROOT, read_test_folders(doc_text))
+    problems = mirror_violations(REPO_ROOT, read_test_folders(doc_text)) + missing_mirror_violations(REPO_ROOT)
     assert not problems, "\n".join(problems)
 
 
@@ -229,6 +230,20 @@ def test_the_mirror_check_names_stray_test_folders_and_missing_extras(fake_tree)
         "tests/ops/kernels/ mirrors no package of rgd3d_plugin/ and is not named after <!-- test-folders --> in "
         "docs/architecture.md",
         "docs/architecture.md names tests/gone/, which does not exist",
+    ]
+
+
+def test_the_mirror_check_names_packages_without_tests(fake_tree):
+    # The fake packages: runtime/, ops/, models/, deploy/, testing/, and models/heads/ here; .mim/ is hidden.
+    for name in ("rgd3d_plugin/models/heads/__init__.py", "rgd3d_plugin/.mim/__init__.py", "tests/ops/test_kernels.py",
+                 "tests/models/test_net.py", "tests/deploy/helpers.py", "tests/testing/inner/test_fixture.py"):
+        (fake_tree / name).parent.mkdir(parents=True, exist_ok=True)
+        (fake_tree / name).write_text("")
+    (fake_tree / "tests/runtime").mkdir()
+    assert missing_mirror_violations(fake_tree) == [
+        "rgd3d_plugin/deploy/ has no tests: tests/deploy/ holds no test_*.py file",
+        "rgd3d_plugin/models/heads/ has no tests: tests/models/heads/ holds no test_*.py file",
+        "rgd3d_plugin/runtime/ has no tests: tests/runtime/ holds no test_*.py file",
     ]
 
 

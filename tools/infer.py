@@ -19,7 +19,7 @@ from mmengine.config import DictAction
 from rgd3d_plugin.apis import RadarDet3DInferencer
 from rgd3d_plugin.cli.errors import run_tool
 from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
-from rgd3d_plugin.deploy.precision import PRECISIONS, model_precision
+from rgd3d_plugin.precision import PRECISIONS, model_precision
 from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 

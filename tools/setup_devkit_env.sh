@@ -4,9 +4,11 @@
 #     DEVKIT_PYTHON="$(bash tools/setup_devkit_env.sh)"
 # The tests in tests/evaluation/test_devkit.py find it there. Never install the devkit into .venv: it
 # installs a top-level `tests` package that shadows ours. Safe to run again: it reuses what is there.
+# RGD3D_DEVKIT_VENV=DIR puts the environment elsewhere (CI keeps it in the user's cache); the tests then need
+# RGD3D_VOD_DEVKIT_PYTHON=DIR/bin/python.
 set -euo pipefail
 REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-VENV="$REPO_ROOT/.devkit-venv"
+VENV="${RGD3D_DEVKIT_VENV:-$REPO_ROOT/.devkit-venv}"
 PYTHON="${PYTHON:-python3}"
 # vod-tudelft pulls numpy, matplotlib and k3d itself (its package __init__ imports all of them).
 REQS=("vod-tudelft==1.0.3" "numba==0.68.1")

@@ -8,7 +8,7 @@ PYTHON="${PYTHON:-python3}"
 # Pinned: an unpinned torch pulls a multi-GB CUDA build; setuptools >= 81 lacks pkg_resources (mmengine needs it).
 TORCH_SPEC="${RGD3D_TORCH_SPEC:-torch==2.13.0}"
 REQS=("$TORCH_SPEC" "numpy" "scipy" "pyyaml" "mmengine==0.10.7" "setuptools>=77.0.3,<81" "wheel" "ninja"
-      "pytest" "hypothesis" "matplotlib")
+      "pytest" "pytest-xdist" "hypothesis" "matplotlib")
 STAMP="$VENV/.rgd3d_deps"
 WANT="$(printf '%s\n' "${REQS[@]}")"
 
@@ -28,7 +28,8 @@ cd "$REPO_ROOT"
 # start-up hook (rgd3d_plugin_startup.pth, docs/drop_in.md) is redone.
 if ! (cd / && python -c "import rgd3d_plugin, sys; sys.exit(0 if rgd3d_plugin.__file__.startswith('$REPO_ROOT/') and 'rgd3d_plugin_startup' in sys.modules else 1)") 2>/dev/null; then
   echo "[setup] installing rgd3d_plugin (editable)"
-  python -m pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e .
+  # Without the op library (setup.py: RGD3D_WITH_OPS): the in-place build below compiles it once.
+  RGD3D_WITH_OPS=0 python -m pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e .
 fi
 # Incremental (ninja): recompiles only what changed in csrc/.
 echo "[setup] building the op library"

@@ -62,10 +62,20 @@ fi
 # reads a `rgd3d_plugin::` base before the config's custom_imports run.
 if ! (cd / && python -c "import rgd3d_plugin, sys; sys.exit(0 if rgd3d_plugin.__file__.startswith('$REPO_ROOT/') and 'rgd3d_plugin_startup' in sys.modules else 1)") 2>/dev/null; then
   echo "[mmdet3d-env] installing rgd3d_plugin (editable)"
-  "${PIP[@]}" --no-build-isolation --no-deps -e .
+  # Without the op library (setup.py: RGD3D_WITH_OPS): it is built or reused in place below.
+  RGD3D_WITH_OPS=0 "${PIP[@]}" --no-build-isolation --no-deps -e .
 fi
-echo "[mmdet3d-env] building the op library against this environment's torch"
-python setup.py -q build_ext --inplace > "$VENV/.build.log" 2>&1 || { cat "$VENV/.build.log"; exit 1; }
+# The op library in place (tools/setup_env.sh builds it for .venv) is reused when it is newer than every source
+# and was built against this environment's torch release (the same ABI); otherwise it is built here, with a
+# ninja state of this environment's own so that the two environments' builds stay incremental.
+if [ -f rgd3d_plugin/_C.so ] && [ -z "$(find csrc setup.py -type f -newer rgd3d_plugin/_C.so | head -n 1)" ] \
+    && python -c "import sys, torch, rgd3d_plugin.ops as o; i = o.build_info(); sys.exit(0 if i['compiled'] and i['built_with_torch'] == torch.__version__.split('+')[0] else 1)" 2>/dev/null; then
+  echo "[mmdet3d-env] the op library in place is up to date and built against this torch: reused"
+else
+  echo "[mmdet3d-env] building the op library against this environment's torch"
+  python setup.py -q build_ext --inplace --build-temp "$VENV/build" > "$VENV/.build.log" 2>&1 \
+    || { cat "$VENV/.build.log"; exit 1; }
+fi
 python - <<'EOF'
 import mmcv, mmdet, mmdet3d, mmengine, numpy, torch
 import mmcv.ops  # noqa: F401  (the compiled ops mmdet3d's Voxelization needs)

@@ -21,6 +21,7 @@ from mmengine.logging import print_log
 
 from rgd3d_plugin.cli.errors import run_tool
 from rgd3d_plugin.cli.tool_args import add_run_arguments, build_runner, load_run_config, parse_run_arguments
+from rgd3d_plugin.engine.runner.cpu_distributed import shutdown_process_group
 from rgd3d_plugin.evaluation.metrics_table import format_metric_tables
 from rgd3d_plugin.runtime.threads import apply_thread_policy
 
@@ -74,6 +75,7 @@ def main(argv=None) -> dict:
             with open(osp.join(args.out, "metrics.json"), "w") as f:
                 json.dump({k: float(v) if isinstance(v, numbers.Real) else v for k, v in metrics.items()}, f,
                           indent=1, sort_keys=True)
+    shutdown_process_group()  # every rank done, then an orderly teardown (no abort at exit)
     return metrics
 
 

@@ -16,6 +16,7 @@ from mmengine.config import Config
 
 from rgd3d_plugin.cli.errors import run_tool
 from rgd3d_plugin.cli.tool_args import add_run_arguments, build_runner, load_run_config, parse_run_arguments
+from rgd3d_plugin.engine.runner.cpu_distributed import shutdown_process_group
 from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 
@@ -59,6 +60,7 @@ def build_config(args: argparse.Namespace) -> Config:
 
 def main(argv=None) -> None:
     build_runner(build_config(parse_args(argv))).train()
+    shutdown_process_group()  # every rank done, then an orderly teardown (no abort at exit)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ from mmengine.dataset import pseudo_collate
 from mmengine.logging import print_log
 
 from rgd3d_plugin.apis.model_building import build_detector, load_config
-from rgd3d_plugin.deploy.precision import check_precision, resolve_precision, to_bf16_convolutions
+from rgd3d_plugin.precision import check_precision, resolve_precision, to_bf16_convolutions
 
 from .pipeline import Calib, FramePipeline
 
@@ -39,11 +39,11 @@ def init_detector(config: Union[str, os.PathLike, Config], checkpoint: Optional[
         device: 'cpu', 'cuda', 'cuda:1', ...
         cfg_options: overrides merged into the config.
         precision: 'fp32', or 'bf16' for the convolutional parts (bf16 channels_last convolutions, see
-            `rgd3d_plugin.deploy.precision`); falls back to fp32, with a logged note, where the device lacks bf16.
+            `rgd3d_plugin.precision`); falls back to fp32, with a logged note, where the device lacks bf16.
 
     Returns:
         The detector in eval mode on `device`, with `cfg` and `dataset_meta` (classes) set
-        (`rgd3d_plugin.deploy.precision.model_precision(model)` tells its precision).
+        (`rgd3d_plugin.precision.model_precision(model)` tells its precision).
     """
     check_precision(precision)
     cfg = load_config(config, cfg_options)

@@ -19,7 +19,7 @@ from mmengine.infer import BaseInferencer
 from mmengine.logging import print_log
 from mmengine.utils import ProgressBar
 
-from rgd3d_plugin.deploy.precision import model_precision
+from rgd3d_plugin.precision import model_precision
 from rgd3d_plugin.registry import INFERENCERS
 from rgd3d_plugin.visualization import save_bev
 

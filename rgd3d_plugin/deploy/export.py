@@ -13,8 +13,9 @@ from typing import Dict, Optional, Sequence
 import torch
 from torch import nn
 
+from rgd3d_plugin.precision import model_precision
+
 from .graph import DetectorGraph
-from .precision import model_precision
 from .preprocess import PointPreprocess
 from .rewrite import rewrite_for_export
 

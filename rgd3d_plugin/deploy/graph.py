@@ -17,7 +17,7 @@ class DetectorGraph(nn.Module):
 
     Args:
         detector: a RadarGaussianDet3D in eval mode (data_preprocessor, extract_feat, pts_bbox_head with
-            forward and decode_by_feat), in fp32 or after `precision.to_bf16_convolutions`.
+            forward and decode_by_feat), in fp32 or after `rgd3d_plugin.precision.to_bf16_convolutions`.
     """
 
     def __init__(self, detector: nn.Module) -> None:

@@ -18,7 +18,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .precision import conv_parts, model_precision
+from rgd3d_plugin.precision import conv_parts, model_precision
 
 TAP_MAX_OUT_CHANNELS = 8  # wider convolutions stay oneDNN's
 

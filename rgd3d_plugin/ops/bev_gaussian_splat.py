@@ -13,7 +13,8 @@ import torch
 from torch import Tensor
 
 from . import dispatch
-from .bev_gaussian_splat_ref import bev_gaussian_splat_ref, project_gaussians_bev
+from .bev_gaussian_projection import project_gaussians_bev
+from .bev_gaussian_splat_ref import bev_gaussian_splat_ref
 
 _OP_NAME = "bev_gaussian_splat"
 

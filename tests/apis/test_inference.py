@@ -6,11 +6,11 @@ import pytest
 import torch
 from mmengine.dataset import pseudo_collate
 
+from rgd3d_plugin import precision
 from rgd3d_plugin.apis import inference_detector, init_detector
 from rgd3d_plugin.apis.pipeline import FramePipeline
 from rgd3d_plugin.datasets.info_builder import create_infos, vod_layout
-from rgd3d_plugin.deploy import precision
-from rgd3d_plugin.deploy.precision import model_precision
+from rgd3d_plugin.precision import model_precision
 
 from tests.apis.helpers import DEMO_CONFIG
 

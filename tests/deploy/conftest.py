@@ -1,15 +1,9 @@
-"""Fixtures of the deployment tests: the quick demo's checkpoint, exported packages (one export each per
-session: AOTInductor compiles for about a minute on 2 cores). The helpers are in helpers.py."""
-import pathlib
-
+"""Fixtures of the deployment tests: exported packages (one export each per session: AOTInductor compiles for
+about a minute on 2 cores; tests/parallel.py keeps their users on one xdist worker). The quick demo's
+checkpoint is tests/conftest.py's `demo_checkpoint`. The helpers are in helpers.py."""
 import pytest
 import torch
 from tests.deploy.helpers import DEMO_CONFIG, PILLAR_CONFIG, run_tool
-
-
-@pytest.fixture(scope="session")
-def demo_checkpoint(demo_dir):
-    return pathlib.Path((demo_dir / "train" / "last_checkpoint").read_text().strip())
 
 
 @pytest.fixture(scope="session")

@@ -23,7 +23,7 @@ def _ap(demo_dir, checkpoint, precision, out_dir):
 
 @pytest.mark.slow
 def test_fp32_reproduces_the_test_tool_and_bf16_stays_within_half_a_point(demo_dir, demo_checkpoint, tmp_path):
-    from rgd3d_plugin.deploy.precision import bf16_supported
+    from rgd3d_plugin.precision import bf16_supported
 
     metrics = json.loads((demo_dir / "metrics.json").read_text())
     fp32 = _ap(demo_dir, demo_checkpoint, "fp32", tmp_path / "fp32")

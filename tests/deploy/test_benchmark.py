@@ -9,7 +9,7 @@ from tests.deploy.helpers import DEMO_CONFIG, run_tool
 
 @pytest.mark.slow
 def test_benchmark_times_eager_precisions_and_the_package_in_one_run(demo_dir, demo_checkpoint, demo_package):
-    from rgd3d_plugin.deploy.precision import bf16_supported
+    from rgd3d_plugin.precision import bf16_supported
 
     data = demo_dir / "data" / "synthetic_vod"
     out = run_tool("benchmark.py", DEMO_CONFIG, demo_checkpoint, "--samples", 3, "--warmup", 1, "--stage-samples", 2,

@@ -152,7 +152,7 @@ def test_the_package_runs_where_mmengine_cannot_be_imported(vod_example, demo_pa
 @pytest.mark.slow
 def test_a_bf16_package(vod_example, demo_checkpoint, demo_model, tmp_path):
     from rgd3d_plugin.apis import init_detector
-    from rgd3d_plugin.deploy.precision import bf16_supported
+    from rgd3d_plugin.precision import bf16_supported
 
     if not bf16_supported(torch.device("cpu")):
         skip_machine_lacks("a CPU with native bf16 (the export falls back to fp32)")

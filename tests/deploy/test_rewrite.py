@@ -5,7 +5,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from rgd3d_plugin.deploy.precision import to_bf16_convolutions
+from rgd3d_plugin.precision import to_bf16_convolutions
 from rgd3d_plugin.deploy.rewrite import ProjectedConv2d, TapConv2d, rewrite_for_export
 
 from tests.deploy.helpers import DEMO_CONFIG, PILLAR_CONFIG
@@ -76,7 +76,7 @@ def test_the_rewritten_copy_gives_the_head_maps_and_the_original_is_untouched(co
 
 def test_a_bf16_detector_only_changes_layout():
     from rgd3d_plugin.apis import init_detector
-    from rgd3d_plugin.deploy.precision import bf16_supported
+    from rgd3d_plugin.precision import bf16_supported
 
     if not bf16_supported(torch.device("cpu")):
         skip_machine_lacks("a CPU with native bf16")

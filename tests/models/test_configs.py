@@ -50,7 +50,7 @@ def test_paper_model_matches_spec():
     assert head.loss_gaussian.a.tolist() == [3.0, 1.0, 1.0]  # VoD's centre factors 9 = a^2 for Car
     assert head.loss_bbox.loss_weight == 0.25
     assert model.pts_bev_proj.in_channels == 384 and model.pts_bev_proj.out_channels == 256
-    assert head.test_cfg["min_radius"] == [4, 0.3, 0.85] and head.test_cfg["post_max_size"] == 83
+    assert head.test_cfg.min_radius == (4, 0.3, 0.85) and head.test_cfg.post_max_size == 83
     tj4d = _build("rgd3d/rgd3d_tj4d.py")
     assert tj4d.pts_bev_proj.out_channels == 384 and len(tj4d.pts_bbox_head.task_heads) == 4
 

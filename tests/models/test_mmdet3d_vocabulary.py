@@ -37,7 +37,7 @@ def test_centerpoint_pillar_config_builds_with_mmdet3d_state_dict_layout(centerp
     head = centerpoint.pts_bbox_head
     assert isinstance(head.loss_cls, GaussianFocalLoss) and isinstance(head.loss_bbox, L1Loss)
     assert all(isinstance(h, SeparateHead) for h in head.task_heads)
-    assert head.with_velocity and head.code_size == 10 and head.test_cfg["nms_type"] == "rotate"
+    assert head.with_velocity and head.code_size == 10 and head.test_cfg.nms_type == "rotate"
 
 
 @pytest.mark.slow

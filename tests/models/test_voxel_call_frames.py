@@ -9,7 +9,8 @@ import torch
 import torch.nn.functional as F
 from mmengine.config import Config
 
-from rgd3d_plugin.ops.bev_gaussian_splat_ref import project_gaussians_bev, rasterize_bev_ref
+from rgd3d_plugin.ops.bev_gaussian_projection import project_gaussians_bev
+from rgd3d_plugin.ops.bev_gaussian_splat_ref import rasterize_bev_ref
 from rgd3d_plugin.registry import MODELS, TRANSFORMS
 
 from tests import REPO_ROOT

@@ -34,7 +34,7 @@ def test_gradcheck_float64(backend):
 def _op_args(dtype=torch.float32, requires_grad=False):
     floats, batch_idx = gaussians(dtype=dtype)
     means, scales, rotations, opacities, features = floats
-    from rgd3d_plugin.ops.bev_gaussian_splat_ref import project_gaussians_bev
+    from rgd3d_plugin.ops.bev_gaussian_projection import project_gaussians_bev
     means2d, cov2d = project_gaussians_bev(means, scales, rotations, RANGE, SHAPE, 0.3)
     tensors = [means2d.detach(), cov2d.detach(), opacities, features]
     tensors = [t.clone().requires_grad_(requires_grad) for t in tensors]

@@ -82,7 +82,7 @@ def test_cuda_is_float32_only():
 
 def test_cuda_opcheck():
     *floats, batch_idx = [t.cuda() for t in gaussians(60, 4, 2)]
-    from rgd3d_plugin.ops.bev_gaussian_splat_ref import project_gaussians_bev
+    from rgd3d_plugin.ops.bev_gaussian_projection import project_gaussians_bev
     means2d, cov2d = project_gaussians_bev(floats[0], floats[1], floats[2], RANGE, SHAPE, 0.3)
     args = (means2d, cov2d, floats[3].requires_grad_(), floats[4].requires_grad_(), floats[0].clone(),
             batch_idx, 2, SHAPE[0], SHAPE[1], 1 / 255, 0.99, 1e-4)

@@ -1,8 +1,9 @@
-"""The full demo reaches its target with half its training budget while another job holds a CPU core.
+"""The full demo reaches its target with a quarter of its training budget while another job holds a CPU core.
 
 The competing job is a busy loop in its own session (like another user's job: `nice` does not reach
 across sessions). The demo runs under the project's own thread policy, so the test clears the OpenMP
-variables it may have inherited. About 10 minutes on 2 cores.
+variables it may have inherited. About 4 minutes on 2 cores. A quarter of the budget (the test once ran with half)
+asks more of the planner and of the model, in half the time.
 """
 import json
 import os
@@ -17,13 +18,13 @@ from rgd3d_plugin.runtime.threads import THREADS_ENV
 
 from tests import REPO_ROOT
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.alone]  # its busy loop must be the only other job
 
 demo = load_script(REPO_ROOT / "tools" / "demo.py", "demo_tool")
 
 
-def test_demo_reaches_the_target_with_half_the_budget_on_a_busy_machine(tmp_path):
-    budget = demo.MODES["full"]["train_budget_s"] / 2
+def test_demo_reaches_the_target_with_a_quarter_of_the_budget_on_a_busy_machine(tmp_path):
+    budget = demo.MODES["full"]["train_budget_s"] / 4
     env = {k: v for k, v in os.environ.items()
            if k not in ("OMP_NUM_THREADS", "OMP_WAIT_POLICY", "GOMP_SPINCOUNT", THREADS_ENV)}
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"], start_new_session=True)

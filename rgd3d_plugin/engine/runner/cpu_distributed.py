@@ -1,4 +1,5 @@
-"""Process-group set-up for distributed training on CPUs (gloo), for the pytorch and slurm launchers."""
+"""Process-group set-up for distributed training on CPUs (gloo), for the pytorch and slurm launchers, and the
+orderly shutdown of a run's process group (any backend)."""
 import datetime
 import os
 import subprocess
@@ -47,3 +48,16 @@ def _export_slurm_env() -> None:
     os.environ["RANK"] = os.environ["SLURM_PROCID"]
     os.environ["WORLD_SIZE"] = os.environ["SLURM_NTASKS"]
     os.environ.setdefault("LOCAL_RANK", os.environ.get("SLURM_LOCALID", "0"))
+
+
+def shutdown_process_group() -> None:
+    """Waits until every rank is done, then destroys the default process group; a no-op without one.
+
+    A process group left for interpreter exit is torn down in whatever order the ranks get there: a rank
+    whose peers already closed their connections can abort in the backend's destructor (SIGABRT with gloo),
+    and torchrun then fails the whole job after every rank finished its work. Called by the tools at the end
+    of a successful run (a failed one ends through torchrun, which stops the other ranks).
+    """
+    if dist.is_available() and dist.is_initialized():
+        dist.barrier()
+        dist.destroy_process_group()

@@ -190,18 +190,18 @@ class CenterHead(BaseModule):
             raise ValueError("CenterHead needs train_cfg (grid_size, voxel_size, ...) to compute losses")
         cfg = self.train_cfg
         boxes, labels = self._clean_gt(batch_gt_instances_3d, device)
-        osf = cfg["out_size_factor"]
-        feature_size = [cfg["grid_size"][0] // osf, cfg["grid_size"][1] // osf]
+        osf = cfg.out_size_factor
+        feature_size = [cfg.grid_size[0] // osf, cfg.grid_size[1] // osf]
         return centerpoint_targets(
-            boxes, labels, self.task_class_ids, feature_size=feature_size, pc_range=cfg["point_cloud_range"],
-            voxel_size=cfg["voxel_size"], out_size_factor=osf, gaussian_overlap=cfg["gaussian_overlap"],
-            min_radius=cfg["min_radius"], max_objs=cfg["max_objs"] * cfg["dense_reg"], norm_bbox=self.norm_bbox)
+            boxes, labels, self.task_class_ids, feature_size=feature_size, pc_range=cfg.point_cloud_range,
+            voxel_size=cfg.voxel_size, out_size_factor=osf, gaussian_overlap=cfg.gaussian_overlap,
+            min_radius=cfg.min_radius, max_objs=cfg.max_objs * cfg.dense_reg, norm_bbox=self.norm_bbox)
 
     def loss_by_feat(self, preds: List[Dict[str, torch.Tensor]],
                      batch_gt_instances_3d: list) -> Dict[str, torch.Tensor]:
         """Per task `task{i}.loss_heatmap`, `task{i}.loss_bbox` and (with BGL) `task{i}.loss_gaussian`."""
         targets = self.get_targets(batch_gt_instances_3d, preds[0]["heatmap"].device)
-        code_weights = preds[0]["heatmap"].new_tensor(self.train_cfg["code_weights"])
+        code_weights = preds[0]["heatmap"].new_tensor(self.train_cfg.code_weights)
         losses = {}
         for t, (pred, tgt) in enumerate(zip(preds, targets)):
             if pred["heatmap"].shape != tgt.heatmap.shape:
@@ -229,8 +229,8 @@ class CenterHead(BaseModule):
         delta = code[:, :3] - target[:, :3]
         if not self.bgl_xy_in_cells:
             cfg = self.train_cfg
-            cell = delta.new_tensor([cfg["voxel_size"][0] * cfg["out_size_factor"],
-                                     cfg["voxel_size"][1] * cfg["out_size_factor"], 1.0])
+            cell = delta.new_tensor([cfg.voxel_size[0] * cfg.out_size_factor,
+                                     cfg.voxel_size[1] * cfg.out_size_factor, 1.0])
             delta = delta * cell
         if self.norm_bbox:
             pred_sizes = code[:, 3:6].clamp(max=_MAX_LOG_SIZE).exp()
@@ -253,18 +253,18 @@ class CenterHead(BaseModule):
         """[B, K] kept candidates of task t: test_cfg's filters and NMS in mmdet3d's order."""
         cfg = self.test_cfg
         valid = dec["mask"]
-        if cfg["score_threshold"] > 0:
-            valid = valid & (dec["scores"] >= cfg["score_threshold"])
-        if cfg["pre_max_size"] is not None:
-            valid = valid & (valid.cumsum(dim=1) <= cfg["pre_max_size"])  # rows are sorted by score
-        if cfg["nms_type"] == "circle":
-            keep = circle_nms(dec["bboxes"][..., :2], valid, cfg["min_radius"][t], cfg["post_max_size"])
+        if cfg.score_threshold > 0:
+            valid = valid & (dec["scores"] >= cfg.score_threshold)
+        if cfg.pre_max_size is not None:
+            valid = valid & (valid.cumsum(dim=1) <= cfg.pre_max_size)  # rows are sorted by score
+        if cfg.nms_type == "circle":
+            keep = circle_nms(dec["bboxes"][..., :2], valid, cfg.min_radius[t], cfg.post_max_size)
         else:
-            keep = rotated_nms(dec["bboxes"][..., _BEV_COLUMNS], valid, cfg["nms_thr"], cfg["post_max_size"])
-        if cfg["post_center_limit_range"] is not None:
+            keep = rotated_nms(dec["bboxes"][..., _BEV_COLUMNS], valid, cfg.nms_thr, cfg.post_max_size)
+        if cfg.post_center_limit_range is not None:
             centre = dec["bboxes"][..., :3]
-            lo = centre.new_tensor(cfg["post_center_limit_range"][:3])
-            hi = centre.new_tensor(cfg["post_center_limit_range"][3:])
+            lo = centre.new_tensor(cfg.post_center_limit_range[:3])
+            hi = centre.new_tensor(cfg.post_center_limit_range[3:])
             keep = keep & ((centre >= lo) & (centre <= hi)).all(dim=-1)
         return keep
 

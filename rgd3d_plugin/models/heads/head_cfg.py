@@ -4,8 +4,9 @@ mmdet3d's shipped CenterPoint configs also set keys its CenterHead never reads. 
 they cannot change anything: a duplicate of a setting the head has elsewhere must agree with it, and a switch
 of a behaviour not implemented here must hold its do-nothing value. Every other key raises, by name.
 """
+import dataclasses
 import math
-from typing import Mapping, Optional, Sequence
+from typing import Mapping, Optional, Sequence, Tuple
 
 # train_cfg: the keys mmdet3d reads for the targets; these have no default there either.
 TRAIN_REQUIRED = ("grid_size", "voxel_size", "out_size_factor", "point_cloud_range", "gaussian_overlap",
@@ -21,6 +22,60 @@ TEST_DUPLICATES = ("out_size_factor", "voxel_size", "pc_range")
 # ... and switches of behaviours not implemented here.
 TEST_SWITCHES = ("max_per_img", "max_pool_nms")
 NMS_TYPES = ("circle", "rotate")
+
+
+@dataclasses.dataclass(frozen=True)
+class HeadTrainCfg:
+    """A checked `train_cfg`: the targets' grid and Gaussians, mmdet3d's meaning of each key.
+
+    Attributes:
+        grid_size: (x, y, ...) voxels of the whole range.
+        voxel_size: (x, y, ...) metres.
+        out_size_factor: the head map's stride in voxels (the coder's).
+        point_cloud_range: (x_min, y_min, ...) metres.
+        gaussian_overlap: the IoU that sets a target Gaussian's radius.
+        min_radius: the smallest target radius, in head-map cells.
+        max_objs: target slots per task.
+        dense_reg: multiplies max_objs.
+        code_weights: one regression loss weight per code entry (code_size values).
+    """
+
+    grid_size: Tuple[int, ...]
+    voxel_size: Tuple[float, ...]
+    out_size_factor: int
+    point_cloud_range: Tuple[float, ...]
+    gaussian_overlap: float
+    min_radius: int
+    max_objs: int
+    dense_reg: int
+    code_weights: Tuple[float, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class HeadTestCfg:
+    """A checked `test_cfg`: the honoured keys, in the order `check_test_cfg` describes.
+
+    Attributes:
+        nms_type: 'circle' or 'rotate'.
+        post_max_size: the most boxes kept per task after NMS.
+        pre_max_size: the best this many candidates enter NMS; None for all.
+        score_threshold: keep scores >= it, when > 0.
+        post_center_limit_range: (x_min, y_min, z_min, x_max, y_max, z_max) of the kept centres, or None.
+        min_radius: one squared centre distance per task (circle NMS); None when not given with 'rotate'.
+        nms_thr: the BEV IoU threshold (rotated NMS); None when not given with 'circle'.
+    """
+
+    nms_type: str
+    post_max_size: int
+    pre_max_size: Optional[int]
+    score_threshold: float
+    post_center_limit_range: Optional[Tuple[float, ...]]
+    min_radius: Optional[Tuple[float, ...]]
+    nms_thr: Optional[float]
+
+
+def _tuple(value: Optional[Sequence]) -> Optional[tuple]:
+    return None if value is None else tuple(value)
 
 
 def _check_keys(cfg: Mapping, accepted: Sequence[str], name: str) -> None:
@@ -45,7 +100,7 @@ def _positive_int(value, key: str, name: str, allow_none: bool = False) -> None:
         raise ValueError(f"{name}.{key} must be a positive int, got {value!r}")
 
 
-def check_train_cfg(cfg: Mapping, code_size: int, coder) -> dict:
+def check_train_cfg(cfg: Mapping, code_size: int, coder) -> HeadTrainCfg:
     """Validates `train_cfg` (mmdet3d's `train_cfg.pts`) and fills the optional keys.
 
     Args:
@@ -54,7 +109,7 @@ def check_train_cfg(cfg: Mapping, code_size: int, coder) -> dict:
         coder: the head's CenterPointBBoxCoder, whose voxel size, stride and range the targets must share.
 
     Returns:
-        A plain dict with every key of TRAIN_REQUIRED and TRAIN_OPTIONAL.
+        The checked config, the optional keys filled.
     """
     name = "train_cfg"
     _check_keys(cfg, TRAIN_REQUIRED + TRAIN_OPTIONAL, name)
@@ -77,10 +132,14 @@ def check_train_cfg(cfg: Mapping, code_size: int, coder) -> dict:
                          f"bbox_coder.out_size_factor = {coder.out_size_factor}")
     _agree(out["voxel_size"], coder.voxel_size, "voxel_size", "voxel_size", name)
     _agree(out["point_cloud_range"], coder.pc_range, "point_cloud_range", "pc_range", name)
-    return out
+    return HeadTrainCfg(grid_size=tuple(out["grid_size"]), voxel_size=tuple(out["voxel_size"]),
+                        out_size_factor=out["out_size_factor"], point_cloud_range=tuple(out["point_cloud_range"]),
+                        gaussian_overlap=out["gaussian_overlap"], min_radius=out["min_radius"],
+                        max_objs=out["max_objs"], dense_reg=out["dense_reg"],
+                        code_weights=tuple(out["code_weights"]))
 
 
-def check_test_cfg(cfg: Mapping, num_tasks: int, coder) -> dict:
+def check_test_cfg(cfg: Mapping, num_tasks: int, coder) -> HeadTestCfg:
     """Validates `test_cfg` (mmdet3d's `test_cfg.pts`) and fills the optional keys.
 
     Honoured, in the order predict applies them to each task's top-K candidates (mmdet3d's 'rotate' path):
@@ -95,7 +154,7 @@ def check_test_cfg(cfg: Mapping, num_tasks: int, coder) -> dict:
         coder: the head's CenterPointBBoxCoder (for the duplicated settings).
 
     Returns:
-        A plain dict with every honoured key.
+        The checked config: every honoured key, None where an optional one is not given.
     """
     name = "test_cfg"
     _check_keys(cfg, TEST_HONOURED + TEST_DUPLICATES + TEST_SWITCHES, name)
@@ -143,4 +202,7 @@ def check_test_cfg(cfg: Mapping, num_tasks: int, coder) -> dict:
         raise ValueError(f"{name}.max_per_img={cap!r} would cap the boxes per frame, which CenterHead does not "
                          f"do; it keeps up to {num_tasks} tasks x post_max_size {out['post_max_size']} = {most}: "
                          f"remove max_per_img or set it >= {most}")
-    return out
+    return HeadTestCfg(nms_type=out["nms_type"], post_max_size=out["post_max_size"],
+                       pre_max_size=out["pre_max_size"], score_threshold=out["score_threshold"],
+                       post_center_limit_range=_tuple(out["post_center_limit_range"]),
+                       min_radius=_tuple(out.get("min_radius")), nms_thr=out.get("nms_thr"))

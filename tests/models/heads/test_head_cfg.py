@@ -1,11 +1,13 @@
 """CenterHead's train_cfg / test_cfg: each honoured key changes the output as mmdet3d's meaning says, and
 unknown or do-nothing-only keys are refused by name. Hand-built head maps whose decoded boxes are known."""
+import dataclasses
 import math
 
 import pytest
 import torch
 
 from rgd3d_plugin.models.heads import CenterHead
+from rgd3d_plugin.models.heads.head_cfg import HeadTestCfg, HeadTrainCfg
 
 GRID = 20  # 1 m cells from (0, 0): a peak at cell (i, j) decodes to the box centre (i, j)
 TASKS = [dict(num_class=1, class_names=["Car"]), dict(num_class=1, class_names=["Pedestrian"])]
@@ -44,6 +46,22 @@ def centres(h, peaks_per_task):
 
 
 FAR = [[(2, 2, 0.9, 1, 1, 0.0), (10, 2, 0.8, 1, 1, 0.0), (2, 10, 0.5, 1, 1, 0.0), (10, 10, 0.3, 1, 1, 0.0)], []]
+
+
+def test_the_checked_configs_are_frozen_values_with_the_defaults_filled():
+    checked = head(train_cfg=TRAIN_CFG)
+    assert checked.test_cfg == HeadTestCfg(nms_type="circle", post_max_size=10, pre_max_size=None,
+                                           score_threshold=0.0, post_center_limit_range=None, min_radius=(1.0, 1.0),
+                                           nms_thr=None)
+    assert checked.train_cfg == HeadTrainCfg(grid_size=(GRID, GRID, 1), voxel_size=(1.0, 1.0, 4.0), out_size_factor=1,
+                                             point_cloud_range=(0.0, 0.0, -3.0, 20.0, 20.0, 1.0),
+                                             gaussian_overlap=0.1, min_radius=2, max_objs=4, dense_reg=1,
+                                             code_weights=(1.0,) * 8)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        checked.test_cfg.score_threshold = 0.5
+    rotate = CenterHead(in_channels=4, tasks=TASKS, bbox_coder=CODER,
+                        test_cfg=dict(nms_type="rotate", nms_thr=0.2, post_max_size=10)).test_cfg
+    assert (rotate.nms_type, rotate.nms_thr, rotate.min_radius) == ("rotate", 0.2, None)
 
 
 def test_score_threshold_keeps_scores_at_or_above_it():

@@ -7,7 +7,8 @@ the convolution weights and biases are stored in bf16 and channels_last, the BEV
 enters the backbone, BatchNorm keeps its fp32 statistics (autocast leaves it alone too), and the head's maps
 come back in fp32. So the encoder's geometry, the splat and the decoding with NMS never see bf16. The change
 is two stateless forward hooks and the weights' dtype, so eager calls, torch.compile and torch.export all
-see the same model. Torch only: `rgd3d_plugin.deploy` must import without mmengine.
+see the same model. `init_detector` (apis/) and the export (deploy/) share it; it imports torch only, so that
+`rgd3d_plugin.deploy` imports without mmengine.
 """
 from typing import List, Optional, Tuple
 
