@@ -30,8 +30,10 @@ def _extensions():
     from torch.utils.cpp_extension import CUDA_HOME, CppExtension, CUDAExtension
 
     root = os.path.dirname(os.path.abspath(__file__))
-    cpu_sources = sorted(glob.glob(os.path.join("csrc", "ops", "*.cpp")) + glob.glob(os.path.join("csrc", "ops", "cpu", "*.cpp")))
-    cuda_sources = sorted(glob.glob(os.path.join("csrc", "ops", "cuda", "*.cu")) + glob.glob(os.path.join("csrc", "ops", "cuda", "*.cpp")))
+    cpu_sources = sorted(glob.glob(os.path.join("csrc", "ops", "*.cpp"))
+                         + glob.glob(os.path.join("csrc", "ops", "cpu", "*.cpp")))
+    cuda_sources = sorted(glob.glob(os.path.join("csrc", "ops", "cuda", "*.cu"))
+                          + glob.glob(os.path.join("csrc", "ops", "cuda", "*.cpp")))
     want_cuda = os.environ.get("FORCE_CUDA", "0") == "1" or (torch.cuda.is_available() and CUDA_HOME is not None)
     if want_cuda and torch.version.cuda is None:
         raise RuntimeError("FORCE_CUDA=1 but the installed torch is a CPU build; install a CUDA build of torch first.")

@@ -197,7 +197,8 @@ def main():
     reps = 3 if args.quick else 7
     enc_rows = bench_encoders(args.data, reps)
     rad_rows = bench_radius(reps)
-    print(f"{'dataset':8s} {'density':8s} {'points':>7s} {'pillar ms':>10s} {'PGE ms':>8s} {'ratio':>6s}  PGE stages ms")
+    print(f"{'dataset':8s} {'density':8s} {'points':>7s} {'pillar ms':>10s} {'PGE ms':>8s} {'ratio':>6s}  "
+          "PGE stages ms")
     for r in enc_rows:
         stages = ", ".join(f"{k} {v:.2f}" for k, v in r["pge_stages_ms"].items())
         print(f"{r['dataset']:8s} {r['density']:8s} {r['points']:7d} {r['pillar_ms']:10.2f} {r['pge_ms']:8.2f} "

@@ -14,11 +14,11 @@ import os
 import tempfile
 
 from benchlib import machine
-from rgd3d_plugin.profiling.timing import fastest
 from mmengine.logging import print_log
 
 from rgd3d_plugin.datasets.kitti_io import write_kitti_result
 from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval
+from rgd3d_plugin.profiling.timing import fastest
 from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
 from rgd3d_plugin.testing.vod_devkit import DEVKIT_SETUP_SCRIPT, find_devkit_python, run_vod_devkit
 

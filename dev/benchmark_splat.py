@@ -14,9 +14,9 @@ import json
 
 import torch
 from benchlib import CHANNELS, SPLAT_FRAMES, make_gaussians
-from rgd3d_plugin.profiling.timing import fastest
 
 from rgd3d_plugin.ops import bev_gaussian_splat
+from rgd3d_plugin.profiling.timing import fastest
 
 
 def bench_case(bev_range, shape, per_frame, batch_size, device, repeat_ref):

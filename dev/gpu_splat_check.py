@@ -13,9 +13,9 @@ import sys
 
 import torch
 from benchlib import CHANNELS, SPLAT_FRAMES, make_gaussians
-from rgd3d_plugin.profiling.timing import median_cuda_seconds
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info
+from rgd3d_plugin.profiling.timing import median_cuda_seconds
 
 
 def splat_with_grads(tensors, batch_size, bev_range, shape, device, backend, cotangent):

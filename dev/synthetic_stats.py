@@ -19,8 +19,8 @@ import numpy as np
 from rgd3d_plugin.datasets.ground_truth import radar_ground_truth
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label, read_points, read_split
 from rgd3d_plugin.datasets.synthetic import generate_dataset, get_profile
-from rgd3d_plugin.structures.boxes import points_in_boxes
 from rgd3d_plugin.runtime.shared_data import shared_data_dir
+from rgd3d_plugin.structures.boxes import points_in_boxes
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 

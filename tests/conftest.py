@@ -9,11 +9,19 @@ import sys
 import pytest
 
 from rgd3d_plugin.runtime.shared_data import SHARED_DATA_ENV, shared_data_dir
-from rgd3d_plugin.testing.vod_devkit import (DEVKIT_PYTHON_ENV, DEVKIT_REQUIRED_ENV, DEVKIT_SETUP_SCRIPT,
-                                             find_devkit_python)
+from rgd3d_plugin.testing.vod_devkit import (
+    DEVKIT_PYTHON_ENV,
+    DEVKIT_REQUIRED_ENV,
+    DEVKIT_SETUP_SCRIPT,
+    find_devkit_python,
+)
 from tests import REPO_ROOT
-from tests.no_skip import (pytest_configure, pytest_make_collect_report,  # noqa: F401 (pytest hooks)
-                           pytest_runtest_makereport, pytest_runtest_setup)
+from tests.no_skip import (  # noqa: F401 (pytest hooks)
+    pytest_configure,
+    pytest_make_collect_report,
+    pytest_runtest_makereport,
+    pytest_runtest_setup,
+)
 from tests.parallel import pytest_collection_modifyitems  # noqa: F401 (pytest hook)
 
 SHARED_DATA = shared_data_dir(REPO_ROOT)

@@ -3,8 +3,9 @@
 A skip means a check did not run, so CI must not pass while one is skipped quietly (a missing data folder, the
 VoD devkit, mmdet3d in tests/interop). What a CI machine may lack is allowed, by one narrow mechanism: a skip
 raised by `skip_machine_lacks(what)`, called in a test or fixture, or through the `machine_has(condition, what)`
-mark (its decorator form) or the `needs_cuda` mark. tests/conftest.py imports the hooks below, so they cover the whole suite
-(tests/interop run alone included). A skip at collection time (a whole module) always fails under the switch.
+mark (its decorator form) or the `needs_cuda` mark. tests/conftest.py imports the hooks below, so they cover the
+whole suite (tests/interop run alone included). A skip at collection time (a whole module) always fails under the
+switch.
 """
 import os
 

@@ -6,11 +6,27 @@ import sys
 
 import pytest
 
-from tests.architecture_rules import (DOC, PACKAGE, REPO_ROOT, cycle_violations, find_cycle, layout_violations,
-                                      library_violations, light_import_violations, mirror_violations,
-                                      missing_mirror_violations, read_layout, read_light_modules, read_room_rules,
-                                      read_test_folders, room_of, room_violations, rooms_of_tree, scan,
-                                      upward_allowances)
+from tests.architecture_rules import (
+    DOC,
+    PACKAGE,
+    REPO_ROOT,
+    cycle_violations,
+    find_cycle,
+    layout_violations,
+    library_violations,
+    light_import_violations,
+    mirror_violations,
+    missing_mirror_violations,
+    read_layout,
+    read_light_modules,
+    read_room_rules,
+    read_test_folders,
+    room_of,
+    room_violations,
+    rooms_of_tree,
+    scan,
+    upward_allowances,
+)
 
 # ---------------------------------------------------------------------------------------------------------
 # The tree against docs/architecture.md
@@ -138,7 +154,8 @@ FAKE_FILES = {
     "rgd3d_plugin/ops/kernels.py": "import torch\n\n\ndef splat():\n    from rgd3d_plugin.models import net\n",
     "rgd3d_plugin/ops/_private.py": "",
     "rgd3d_plugin/models/__init__.py": "",
-    "rgd3d_plugin/models/net.py": "import mmengine\nfrom rgd3d_plugin.ops import _private\nimport rgd3d_plugin.testing\n",
+    "rgd3d_plugin/models/net.py": ("import mmengine\nfrom rgd3d_plugin.ops import _private\n"
+                                   "import rgd3d_plugin.testing\n"),
     "rgd3d_plugin/deploy/__init__.py": "from rgd3d_plugin.ops import splat\n",
     "rgd3d_plugin/deploy/runner.py": "import tools.train\n\n\ndef run():\n    from rgd3d_plugin.models.net import x\n",
     "rgd3d_plugin/testing/__init__.py": "",
@@ -251,7 +268,8 @@ def test_a_room_allowed_to_import_its_own_layer_or_above_is_reported():
     rules = read_room_rules(FAKE_DOC)
     assert upward_allowances(rules) == []
     assert find_cycle({rule.room: rule.may_import for rule in rules.values()}) is None
-    doc = FAKE_DOC.replace("| 1 | `ops/` | `runtime/` | mmengine |", "| 1 | `ops/` | `runtime/`, `models/` | mmengine |")
+    doc = FAKE_DOC.replace("| 1 | `ops/` | `runtime/` | mmengine |",
+                           "| 1 | `ops/` | `runtime/`, `models/` | mmengine |")
     assert upward_allowances(read_room_rules(doc)) == [("ops/", "models/")]
     assert find_cycle({rule.room: rule.may_import for rule in read_room_rules(doc).values()}) == [
         "ops/", "models/", "ops/"]

@@ -36,6 +36,7 @@ def test_import_without_compiled_library():
 
 def test_build_info_reports_versions():
     import torch
+
     from rgd3d_plugin.ops import build_info
     info = build_info()
     assert info["compiled"], info

@@ -9,7 +9,6 @@ import torch
 
 from rgd3d_plugin import precision
 from rgd3d_plugin.precision import conv_parts, model_precision, resolve_precision, to_bf16_convolutions
-
 from tests.deploy.helpers import DEMO_CONFIG, PILLAR_CONFIG, eager, matched, raw_frame, real_frames, synthetic_frames
 
 

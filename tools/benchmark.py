@@ -36,8 +36,8 @@ from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_uns
 from rgd3d_plugin.datasets.kitti_io import read_points
 from rgd3d_plugin.deploy import load
 from rgd3d_plugin.deploy.graph import DetectorGraph
-from rgd3d_plugin.precision import PRECISIONS, model_precision
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
+from rgd3d_plugin.precision import PRECISIONS, model_precision
 from rgd3d_plugin.profiling.conv_profile import convolution_rates
 from rgd3d_plugin.profiling.timing import STAGES, StageTimer, synchronize, time_calls, time_interleaved
 from rgd3d_plugin.runtime.threads import apply_thread_policy

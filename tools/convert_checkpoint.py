@@ -24,8 +24,12 @@ from mmengine.logging import print_log
 from rgd3d_plugin.apis.model_building import load_config
 from rgd3d_plugin.cli.errors import run_tool
 from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
-from rgd3d_plugin.models.checkpoint_layouts import (LAYOUTS, CheckpointLayoutError, convert_state_dict,
-                                                    extract_state_dict)
+from rgd3d_plugin.models.checkpoint_layouts import (
+    LAYOUTS,
+    CheckpointLayoutError,
+    convert_state_dict,
+    extract_state_dict,
+)
 from rgd3d_plugin.registry import MODELS
 from rgd3d_plugin.runtime.atomic_write import atomic_write
 from rgd3d_plugin.runtime.checkpoint_loading import load_from_local_safe
@@ -54,7 +58,8 @@ def convert(layout: str, config: str, input_path: str, output_path: str, overwri
         raise FileExistsError(f"{output_path} exists; pass --overwrite to replace it")
     cfg = load_config(config, cfg_options, log_level=None)
     model = MODELS.build(cfg.model)
-    state = convert_state_dict(extract_state_dict(load_from_local_safe(input_path, map_location="cpu")), layout, model.state_dict())
+    state = convert_state_dict(extract_state_dict(load_from_local_safe(input_path, map_location="cpu")), layout,
+                               model.state_dict())
     model.load_state_dict(state, strict=True)
     out_dir = osp.dirname(osp.abspath(output_path))
     os.makedirs(out_dir, exist_ok=True)

@@ -26,8 +26,8 @@ from rgd3d_plugin.cli.errors import run_tool
 from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
 from rgd3d_plugin.deploy import load
 from rgd3d_plugin.deploy.export import example_points, export_detector
-from rgd3d_plugin.precision import PRECISIONS, model_precision
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
+from rgd3d_plugin.precision import PRECISIONS, model_precision
 from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 

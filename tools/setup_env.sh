@@ -8,7 +8,7 @@ PYTHON="${PYTHON:-python3}"
 # Pinned: an unpinned torch pulls a multi-GB CUDA build; setuptools >= 81 lacks pkg_resources (mmengine needs it).
 TORCH_SPEC="${RGD3D_TORCH_SPEC:-torch==2.13.0}"
 REQS=("$TORCH_SPEC" "numpy" "scipy" "pyyaml" "mmengine==0.10.7" "setuptools>=77.0.3,<81" "wheel" "ninja"
-      "pytest" "pytest-xdist" "hypothesis" "matplotlib")
+      "pytest" "pytest-xdist" "hypothesis" "matplotlib" "ruff==0.17.5")
 STAMP="$VENV/.rgd3d_deps"
 WANT="$(printf '%s\n' "${REQS[@]}")"
 

@@ -3,7 +3,8 @@
 default_scope = 'rgd3d_plugin'
 # Applies the torch >= 2.6 checkpoint-loading fix and registers the Runner, hooks and vis backends.
 custom_imports = dict(imports=['rgd3d_plugin.engine'], allow_failed_imports=False)
-# Crash-safe checkpoints, robust --resume, CPU (gloo) distributed training; see rgd3d_plugin/engine/runner/rgd3d_runner.py.
+# Crash-safe checkpoints, robust --resume, CPU (gloo) distributed training;
+# see rgd3d_plugin/engine/runner/rgd3d_runner.py.
 # Named with its scope: a tool that builds the runner from mmengine's root registry before any default scope
 # is set (mmdet3d's tools/train.py) finds it there, and the scope's registry imports the runner's package.
 runner_type = 'rgd3d_plugin.RGD3DRunner'

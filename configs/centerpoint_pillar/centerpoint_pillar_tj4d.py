@@ -2,4 +2,5 @@
 # The model base brings its dataset base (configs/_base_/datasets/tj4d.py).
 _base_ = ['../_base_/models/centerpoint_pillar_tj4d.py', '../_base_/schedules/rgd3d_24e.py',
           '../_base_/default_runtime.py']
-default_hooks = dict(checkpoint=dict(type='CheckpointHook', interval=1, save_best='tj4d/mAP_3d_moderate', rule='greater'))
+default_hooks = dict(checkpoint=dict(type='CheckpointHook', interval=1, save_best='tj4d/mAP_3d_moderate',
+                                     rule='greater'))

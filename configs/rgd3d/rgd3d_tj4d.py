@@ -3,4 +3,5 @@
 _base_ = ['../_base_/models/rgd3d_tj4d.py', '../_base_/schedules/rgd3d_24e.py', '../_base_/default_runtime.py']
 # ref §22: evaluate every epoch and keep the best checkpoint on the evaluation split, as the authors did
 # (that split is also the reported one).
-default_hooks = dict(checkpoint=dict(type='CheckpointHook', interval=1, save_best='tj4d/mAP_3d_moderate', rule='greater'))
+default_hooks = dict(checkpoint=dict(type='CheckpointHook', interval=1, save_best='tj4d/mAP_3d_moderate',
+                                     rule='greater'))

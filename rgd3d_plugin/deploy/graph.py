@@ -11,7 +11,6 @@ import torch
 from torch import nn
 
 
-
 class DetectorGraph(nn.Module):
     """points [M >= 1, C] (after the test pipeline) -> boxes [K, 7], scores [K], labels [K] int64.
 

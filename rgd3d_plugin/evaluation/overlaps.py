@@ -11,6 +11,7 @@ from rgd3d_plugin.structures.rotated_overlap import camera_ious_aligned
 
 from .annos import Objects
 
+
 class PairOverlaps(NamedTuple):
     """Sparse overlaps: pair p links ground truth `gt[p]` and detection `dt[p]` (global indices).
 

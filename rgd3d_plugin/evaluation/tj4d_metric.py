@@ -6,7 +6,6 @@ from rgd3d_plugin.registry import METRICS
 from .kitti_metric import KittiStyleMetric
 
 
-
 @METRICS.register_module()
 class TJ4DMetric(KittiStyleMetric):
     """TJ4DRadSet 3D and BEV AP (41-sum / 40) at cumulative range levels, strict and loose overlaps.

@@ -6,7 +6,6 @@ from rgd3d_plugin.registry import METRICS
 from .kitti_metric import KittiStyleMetric
 
 
-
 @METRICS.register_module()
 class VoDMetric(KittiStyleMetric):
     """VoD 3D and BEV AP (11-point, 40-pixel rule) over the entire area and the driving corridor.

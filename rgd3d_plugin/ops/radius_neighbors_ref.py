@@ -7,7 +7,8 @@ import torch
 _CHUNK_ELEMENTS = 1 << 22
 
 
-def radius_neighbors_ref(xyz: torch.Tensor, batch_idx: torch.Tensor, radius: float) -> Tuple[torch.Tensor, torch.Tensor]:
+def radius_neighbors_ref(xyz: torch.Tensor, batch_idx: torch.Tensor,
+                         radius: float) -> Tuple[torch.Tensor, torch.Tensor]:
     """All (center, neighbor) pairs of the same batch item with ‖p_j − p_i‖ < radius, by brute force.
 
     O(N²) time but only O(chunk · N) memory: centres are processed in chunks. The squared distance is

@@ -1,4 +1,5 @@
-"""Device-synchronised timing of a detector: frames per second and time per stage (the authors' timing, ref §29, without its bugs).
+"""Device-synchronised timing of a detector: frames per second and time per stage (the authors' timing,
+ref §29, without its bugs).
 
 The authors' `timing.py` (ref §29) times `model(...)` per frame between two `cuda.synchronize` calls after
 5 warm-up frames; it double-counts the last frame and cannot take `--samples` on the command line. Here:

@@ -8,8 +8,15 @@ import numpy as np
 import torch
 
 from rgd3d_plugin.structures.boxes import box_corners_3d
-from rgd3d_plugin.visualization.canvas import (EGO_COLOR, GT_COLOR, POINT_CMAP, PRED_COLOR, as_numpy,
-                                               new_figure, save_figure)
+from rgd3d_plugin.visualization.canvas import (
+    EGO_COLOR,
+    GT_COLOR,
+    POINT_CMAP,
+    PRED_COLOR,
+    as_numpy,
+    new_figure,
+    save_figure,
+)
 
 
 def bev_box_outlines(boxes: np.ndarray) -> np.ndarray:

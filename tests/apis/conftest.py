@@ -3,8 +3,9 @@ import logging
 
 import pytest
 import torch
-from tests.apis.helpers import DEMO_CONFIG
 from mmengine.logging import MMLogger
+
+from tests.apis.helpers import DEMO_CONFIG
 
 
 @pytest.fixture(scope="module")

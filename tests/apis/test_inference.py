@@ -11,7 +11,6 @@ from rgd3d_plugin.apis import inference_detector, init_detector
 from rgd3d_plugin.apis.pipeline import FramePipeline
 from rgd3d_plugin.datasets.info_builder import create_infos, vod_layout
 from rgd3d_plugin.precision import model_precision
-
 from tests.apis.helpers import DEMO_CONFIG
 
 VOD_FIELDS = ("x", "y", "z", "RCS", "v_r", "v_r_compensated", "time")

@@ -13,7 +13,6 @@ import torch
 from rgd3d_plugin.apis import RadarDet3DInferencer, inference_detector
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label
 from rgd3d_plugin.registry import INFERENCERS
-
 from tests import REPO_ROOT
 from tests.apis.helpers import DEMO_CONFIG
 

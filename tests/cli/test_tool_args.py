@@ -3,12 +3,10 @@ import os
 
 import pytest
 
-from rgd3d_plugin.testing.scripts import load_script
 from rgd3d_plugin.runtime.checkpoint_loading import UNSAFE_ENV
-
+from rgd3d_plugin.testing.scripts import load_script
 from tests import REPO_ROOT
 from tests.toy import TOY_RUNTIME_CONFIG as TOY
-
 
 
 def _tool(name):

@@ -12,7 +12,6 @@ from mmengine.config import Config
 from rgd3d_plugin.datasets.info_builder import create_infos, tj4d_layout, vod_layout
 from rgd3d_plugin.registry import DATASETS
 from rgd3d_plugin.structures import Det3DDataSample, points_in_boxes
-
 from tests import REPO_ROOT
 from tests.datasets.helpers import ground_truth_as_predictions
 

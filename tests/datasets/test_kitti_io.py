@@ -4,8 +4,7 @@ import struct
 import numpy as np
 import pytest
 
-from rgd3d_plugin.datasets.kitti_io import (read_calib, read_image_shape, read_label, read_points,
-                                            write_points)
+from rgd3d_plugin.datasets.kitti_io import read_calib, read_image_shape, read_label, read_points, write_points
 
 TJ4D_CALIB = """P0: 0 0 0 0 0 0 0 0 0 0 0 0
 P2: 1.11042e+03 0 6.25197e+02 0 0 1.11032e+03 4.62072e+02 0 0 0 1 0

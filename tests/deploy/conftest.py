@@ -3,6 +3,7 @@ about a minute on 2 cores; tests/parallel.py keeps their users on one xdist work
 checkpoint is tests/conftest.py's `demo_checkpoint`. The helpers are in helpers.py."""
 import pytest
 import torch
+
 from tests.deploy.helpers import DEMO_CONFIG, PILLAR_CONFIG, run_tool
 
 

@@ -13,13 +13,6 @@ PILLAR_CONFIG = REPO_ROOT / "configs" / "demo" / "pillar_demo.py"
 REAL_FRAMES = ("00549", "01047", "01201")
 
 
-def same_threads_env(**extra) -> dict:
-    """This environment with OMP_NUM_THREADS = this process's torch thread count: another process then sums
-    in the same order (the convolutions' results depend on the thread count), so its outputs equal ours bit
-    for bit."""
-    return dict(os.environ, OMP_NUM_THREADS=str(torch.get_num_threads()), **extra)
-
-
 def run_tool(name, *args, timeout=1200):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / name), *map(str, args)], env=env,
@@ -96,4 +89,3 @@ def eager(model, points):
 
     inst = inference_detector(model, points)[0].pred_instances_3d
     return inst.bboxes_3d, inst.scores_3d, inst.labels_3d
-

@@ -10,7 +10,6 @@ import pytest
 import torch
 
 from rgd3d_plugin.deploy import load
-
 from tests import REPO_ROOT
 from tests.deploy.helpers import DEMO_CONFIG, assert_parity, eager, raw_frame, real_frames, synthetic_frames
 from tests.no_skip import machine_has

@@ -7,9 +7,8 @@ from rgd3d_plugin.apis import init_detector
 from rgd3d_plugin.apis.pipeline import FramePipeline
 from rgd3d_plugin.deploy.export import example_points, export_program
 from rgd3d_plugin.deploy.graph import DetectorGraph
-from rgd3d_plugin.precision import to_bf16_convolutions
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
-
+from rgd3d_plugin.precision import to_bf16_convolutions
 from tests import REPO_ROOT
 from tests.deploy.helpers import assert_parity
 

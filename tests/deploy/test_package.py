@@ -10,10 +10,17 @@ import pytest
 import torch
 
 from rgd3d_plugin.deploy import load
-
 from tests import REPO_ROOT
-from tests.deploy.helpers import (DEMO_CONFIG, assert_parity, canonical, eager, raw_frame, real_frames, run_tool,
-                            same_threads_env, synthetic_frames)
+from tests.deploy.helpers import (
+    DEMO_CONFIG,
+    assert_parity,
+    canonical,
+    eager,
+    raw_frame,
+    real_frames,
+    run_tool,
+    synthetic_frames,
+)
 from tests.no_skip import skip_machine_lacks
 
 
@@ -136,8 +143,12 @@ print(json.dumps(dict(boxes=boxes.tolist(), scores=scores.tolist(), labels=label
 
 @pytest.mark.slow
 def test_the_package_runs_where_mmengine_cannot_be_imported(vod_example, demo_package):
+    # Both runs at one thread. At two, the package's outputs vary in their last bits from run to run, in one
+    # process too, whenever another process holds a core (measured: 3 of 4 runs differed beside a busy loop,
+    # 0 of 4 at one thread), and the suite runs on two workers.
     path = real_frames(vod_example)[1]
-    env = same_threads_env(PYTHONPATH=os.pathsep.join([str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]))
+    env = dict(os.environ, OMP_NUM_THREADS="1",
+               PYTHONPATH=os.pathsep.join([str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run([sys.executable, "-c", _NO_MMENGINE, str(demo_package[0]), str(path)], env=env,
                           capture_output=True, text=True, timeout=300, cwd=REPO_ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -145,7 +156,12 @@ def test_the_package_runs_where_mmengine_cannot_be_imported(vod_example, demo_pa
     assert not any(m.startswith(("mmengine", "rgd3d_plugin.models", "rgd3d_plugin.datasets", "rgd3d_plugin.apis"))
                    for m in out["modules"])
     got = canonical(np.array(out["boxes"], np.float32), np.array(out["scores"], np.float32), np.array(out["labels"]))
-    want = canonical(*load(str(demo_package[0]))(raw_frame(path)))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        want = canonical(*load(str(demo_package[0]))(raw_frame(path)))
+    finally:
+        torch.set_num_threads(threads)
     assert len(got[0]) > 0 and all(np.array_equal(g, w) for g, w in zip(got, want))
 
 

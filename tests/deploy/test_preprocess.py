@@ -10,7 +10,6 @@ from rgd3d_plugin.apis.pipeline import FramePipeline, config_test_pipeline
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
 from rgd3d_plugin.registry import TRANSFORMS
 from rgd3d_plugin.structures.points import in_range_mask, merge_duplicate_points
-
 from tests import REPO_ROOT
 
 CONFIGS = ["configs/demo/rgd3d_demo.py", "configs/demo/pillar_demo.py", "configs/rgd3d/rgd3d_vod.py",

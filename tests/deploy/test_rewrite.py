@@ -5,9 +5,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from rgd3d_plugin.precision import to_bf16_convolutions
 from rgd3d_plugin.deploy.rewrite import ProjectedConv2d, TapConv2d, rewrite_for_export
-
+from rgd3d_plugin.precision import to_bf16_convolutions
 from tests.deploy.helpers import DEMO_CONFIG, PILLAR_CONFIG
 from tests.no_skip import skip_machine_lacks
 

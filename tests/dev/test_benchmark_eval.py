@@ -9,7 +9,6 @@ import pytest
 from rgd3d_plugin.evaluation import kitti_eval
 from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
 from rgd3d_plugin.testing.vod_devkit import DEVKIT_PYTHON_ENV
-
 from tests import REPO_ROOT
 
 

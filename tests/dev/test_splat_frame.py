@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from rgd3d_plugin.testing.scripts import load_script
-
 from tests import REPO_ROOT
 
 _TOOL = load_script(REPO_ROOT / "dev" / "splat_frame.py")

@@ -5,7 +5,6 @@ import numpy as np
 
 from rgd3d_plugin.datasets.kitti_io import read_split
 from rgd3d_plugin.testing.scripts import load_script
-
 from tests import REPO_ROOT
 
 

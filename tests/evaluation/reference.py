@@ -5,10 +5,11 @@ import math
 
 def corners(box):
     """BEV corners of (x, z, l, w, ry): heading (cos ry, -sin ry) and its normal in (x, z)."""
-    x, z, l, w, ry = (float(v) for v in box)
+    x, z, length, w, ry = (float(v) for v in box)
     head = (math.cos(ry), -math.sin(ry))
     side = (math.sin(ry), math.cos(ry))
-    return [(x + sa * l / 2 * head[0] + sb * w / 2 * side[0], z + sa * l / 2 * head[1] + sb * w / 2 * side[1])
+    return [(x + sa * length / 2 * head[0] + sb * w / 2 * side[0],
+             z + sa * length / 2 * head[1] + sb * w / 2 * side[1])
             for sa, sb in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
 
 

@@ -3,10 +3,19 @@ import functools
 
 import numpy as np
 import pytest
-from tests.evaluation.reference import ap_r11, ap_r40, ap_sum41, iou_tables, kitti_flags, precisions, tj4d_flags, vod_flags
 
 from rgd3d_plugin.evaluation import kitti_eval
 from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
+from tests.evaluation.reference import (
+    ap_r11,
+    ap_r40,
+    ap_sum41,
+    iou_tables,
+    kitti_flags,
+    precisions,
+    tj4d_flags,
+    vod_flags,
+)
 
 
 def _dense_frames(seed, frames=6):
@@ -70,7 +79,8 @@ def test_kitti_matches_bruteforce():
     for g in gt:
         g["truncated"] = rng.choice([0.0, 0.2, 0.4, 0.6], len(g["name"]))
         g["location"][:, 2] = np.where(g["location"][:, 2] > 0, g["location"][:, 2] * 0.5, g["location"][:, 2])
-        keep = np.flatnonzero(np.isin(g["name"], ["Car", "Pedestrian", "Cyclist"]) & (rng.random(len(g["name"])) < 0.85))
+        keep = np.flatnonzero(np.isin(g["name"], ["Car", "Pedestrian", "Cyclist"])
+                              & (rng.random(len(g["name"])) < 0.85))
         d = {k: np.asarray(v)[keep].copy() for k, v in g.items()}
         d["location"] += rng.normal(0, 0.05, d["location"].shape)
         d["bbox"][:, 3] += rng.normal(0, 5, len(keep))

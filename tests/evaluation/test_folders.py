@@ -10,7 +10,6 @@ from rgd3d_plugin.datasets.kitti_io import write_kitti_result
 from rgd3d_plugin.evaluation import evaluate_kitti_folders, kitti_eval
 from rgd3d_plugin.testing.scripts import load_script
 from rgd3d_plugin.testing.synthetic_annos import make_synthetic_annos
-
 from tests import REPO_ROOT
 
 

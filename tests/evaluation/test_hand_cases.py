@@ -3,10 +3,10 @@ import math
 
 import numpy as np
 import pytest
-from tests.evaluation.reference import iou as reference_iou
-from tests.evaluation.reference import thresholds_from
 
 from rgd3d_plugin.evaluation import kitti_eval
+from tests.evaluation.reference import iou as reference_iou
+from tests.evaluation.reference import thresholds_from
 
 CAR = (4.0, 1.5, 1.8)  # l, h, w
 

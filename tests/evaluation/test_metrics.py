@@ -4,7 +4,6 @@ import functools
 import numpy as np
 import pytest
 import torch
-from tests.evaluation.reference import ap_r11, ap_sum41, iou_tables, precisions, tj4d_flags, vod_flags
 from mmengine.evaluator import Evaluator
 from mmengine.structures import InstanceData
 
@@ -13,6 +12,7 @@ from rgd3d_plugin.evaluation import TJ4DMetric, VoDMetric, kitti_eval
 from rgd3d_plugin.registry import METRICS
 from rgd3d_plugin.structures import Det3DDataSample
 from rgd3d_plugin.structures.boxes import camera_to_radar_boxes
+from tests.evaluation.reference import ap_r11, ap_sum41, iou_tables, precisions, tj4d_flags, vod_flags
 
 
 def _sample(root, frame_id, classes, image_shape, keep=None):

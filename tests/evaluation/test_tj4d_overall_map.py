@@ -14,7 +14,6 @@ import pytest
 from rgd3d_plugin.datasets.kitti_io import write_kitti_result
 from rgd3d_plugin.evaluation import TJ4DMetric, evaluate_kitti_folders, kitti_eval
 from rgd3d_plugin.testing.scripts import load_script
-
 from tests import REPO_ROOT
 
 # class: (objects, detection hits at IoU 1 (True) or 1/3 (False), (l, h, w), camera x)

@@ -5,10 +5,26 @@ import math
 import pytest
 import torch
 
-from tests.interop.interop_configs import (CENTERPOINT, POINTPILLARS, VOD_CLASSES, VOD_TO_NUSCENES, build_in_mmdet3d_scope,
-                             centerpoint_on_vod, load_config, pointpillars_on_tj4d, with_gaussian_pair)
-from tests.interop.interop_frames import TJ4D_POINT_DIMS, TJ4D_RANGE, VOD_POINT_DIMS, VOD_RANGE, mmdet3d_batch, tj4d_frame_paths, \
-    vod_frame_paths
+from tests.interop.interop_configs import (
+    CENTERPOINT,
+    POINTPILLARS,
+    VOD_CLASSES,
+    VOD_TO_NUSCENES,
+    build_in_mmdet3d_scope,
+    centerpoint_on_vod,
+    load_config,
+    pointpillars_on_tj4d,
+    with_gaussian_pair,
+)
+from tests.interop.interop_frames import (
+    TJ4D_POINT_DIMS,
+    TJ4D_RANGE,
+    VOD_POINT_DIMS,
+    VOD_RANGE,
+    mmdet3d_batch,
+    tj4d_frame_paths,
+    vod_frame_paths,
+)
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,13 @@ from mmengine.config import Config
 
 from tests import REPO_ROOT
 from tests.interop.doc_configs import config_snippets, python_blocks
-from tests.interop.interop_configs import CENTERPOINT, build_in_mmdet3d_scope, centerpoint_on_vod, load_config, with_gaussian_pair
+from tests.interop.interop_configs import (
+    CENTERPOINT,
+    build_in_mmdet3d_scope,
+    centerpoint_on_vod,
+    load_config,
+    with_gaussian_pair,
+)
 
 DOC = REPO_ROOT / "docs" / "drop_in.md"
 PAGES = sorted((REPO_ROOT / "docs").glob("*.md"))

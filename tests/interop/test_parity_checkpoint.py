@@ -7,9 +7,15 @@ import sys
 import pytest
 import torch
 
-from tests.interop.interop_configs import CENTERPOINT, VOD_CLASSES, VOD_TO_NUSCENES, build_in_mmdet3d_scope, centerpoint_on_vod, \
-    load_config
 from tests import REPO_ROOT
+from tests.interop.interop_configs import (
+    CENTERPOINT,
+    VOD_CLASSES,
+    VOD_TO_NUSCENES,
+    build_in_mmdet3d_scope,
+    centerpoint_on_vod,
+    load_config,
+)
 from tests.interop.interop_frames import VOD_POINT_DIMS, VOD_RANGE, mmdet3d_batch, vod_frame_paths
 from tests.interop.interop_parity import assert_same_detections, randomize_batch_norms
 
@@ -57,9 +63,8 @@ def test_mmdet3d_state_dict_loads_strictly_and_predicts_the_same(centerpoint, vo
 
 
 def test_converted_mmdet3d_checkpoint_loads_strictly(centerpoint, vod_example, tmp_path):
-    from mmengine.runner import load_checkpoint
-
     from mmengine.config import Config
+    from mmengine.runner import load_checkpoint
 
     model_cfg, theirs, checkpoint = centerpoint
     plugin_config = tmp_path / "centerpoint_pillar_vod_plugin.py"  # the same model, in the plugin's detector

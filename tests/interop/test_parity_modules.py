@@ -7,11 +7,29 @@ import copy
 import pytest
 import torch
 
-from tests.interop.interop_configs import (CENTERPOINT, CENTERPOINT_BEV, POINTPILLARS, POINTPILLARS_BEV, VOD_CLASSES,
-                             VOD_TO_NUSCENES, build_in_mmdet3d_scope, centerpoint_on_vod, load_config,
-                             plugin_type, pointpillars_on_tj4d)
-from tests.interop.interop_frames import TJ4D_POINT_DIMS, TJ4D_RANGE, VOD_POINT_DIMS, VOD_RANGE, mmdet3d_batch, read_points, \
-    tj4d_frame_paths, vod_frame_paths
+from tests.interop.interop_configs import (
+    CENTERPOINT,
+    CENTERPOINT_BEV,
+    POINTPILLARS,
+    POINTPILLARS_BEV,
+    VOD_CLASSES,
+    VOD_TO_NUSCENES,
+    build_in_mmdet3d_scope,
+    centerpoint_on_vod,
+    load_config,
+    plugin_type,
+    pointpillars_on_tj4d,
+)
+from tests.interop.interop_frames import (
+    TJ4D_POINT_DIMS,
+    TJ4D_RANGE,
+    VOD_POINT_DIMS,
+    VOD_RANGE,
+    mmdet3d_batch,
+    read_points,
+    tj4d_frame_paths,
+    vod_frame_paths,
+)
 from tests.interop.interop_parity import TOL, assert_same_detections, load_strictly, randomize_batch_norms
 
 

@@ -15,7 +15,13 @@ import pytest
 import torch
 
 from tests.interop.interop_configs import POINTPILLARS, load_config, pointpillars_on_tj4d, with_gaussian_pair
-from tests.interop.interop_frames import TJ4D_IMAGE_SHAPE, TJ4D_POINT_DIMS, TJ4D_RANGE, tj4d_frame_paths, write_kitti_infos
+from tests.interop.interop_frames import (
+    TJ4D_IMAGE_SHAPE,
+    TJ4D_POINT_DIMS,
+    TJ4D_RANGE,
+    tj4d_frame_paths,
+    write_kitti_infos,
+)
 
 pytestmark = pytest.mark.slow
 FRAMES = 4
@@ -41,7 +47,8 @@ def radar_pipeline(pipeline: list) -> list:
 
 def runner_config(tmp: pathlib.Path, tj4d_sample: pathlib.Path):
     """The shipped PointPillars car config with the Gaussian pair, on TJ4D frames, 2 iterations, CPU sized."""
-    cfg = load_config(POINTPILLARS, tmp, "custom_imports = dict(imports=['rgd3d_plugin'], allow_failed_imports=False)\n")
+    cfg = load_config(POINTPILLARS, tmp,
+                      "custom_imports = dict(imports=['rgd3d_plugin'], allow_failed_imports=False)\n")
     # Labels in the index space of KittiDataset's classes, which its `metainfo=dict(classes=['Car'])` maps.
     infos = write_kitti_infos(tj4d_frame_paths(tj4d_sample)[:FRAMES], TJ4D_POINT_DIMS, KITTI_CLASSES,
                               TJ4D_IMAGE_SHAPE, tmp / "tj4d_infos.pkl")

@@ -13,7 +13,6 @@ from mmengine.runner import load_checkpoint
 from rgd3d_plugin.models.checkpoint_layouts import CheckpointLayoutError, convert_state_dict, extract_state_dict
 from rgd3d_plugin.registry import MODELS
 from rgd3d_plugin.testing.scripts import load_script
-
 from tests import REPO_ROOT
 from tests.models.det_helpers import small_config_model
 from tests.models.mmdet3d_configs import centerpoint_pillar, detector_layout

@@ -3,14 +3,13 @@ paper and docs/reference-implementation.md say."""
 import functools
 import math
 
+import mmengine.optim  # noqa: F401  (registers mmengine's schedulers)
 import pytest
 import torch
-import mmengine.optim  # noqa: F401  (registers mmengine's schedulers)
 from mmengine.config import Config
 from mmengine.registry import PARAM_SCHEDULERS
 
 from rgd3d_plugin.registry import MODELS
-
 from tests import REPO_ROOT
 
 CONFIGS = REPO_ROOT / "configs"

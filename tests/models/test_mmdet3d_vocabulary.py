@@ -14,12 +14,17 @@ from rgd3d_plugin.models.heads import CenterHead, CenterPointBBoxCoder, Separate
 from rgd3d_plugin.models.losses import GaussianFocalLoss, L1Loss
 from rgd3d_plugin.registry import MODELS
 from rgd3d_plugin.structures import Det3DDataSample
-
-from tests.models.mmdet3d_argument_effects import EFFECTS
-from tests.models.mmdet3d_configs import (POINTPILLARS_PARTS, center_head_layout, centerpoint_pillar, detector_layout,
-                             pfn_layout, second_fpn_layout, second_layout)
-
 from tests import REPO_ROOT
+from tests.models.mmdet3d_argument_effects import EFFECTS
+from tests.models.mmdet3d_configs import (
+    POINTPILLARS_PARTS,
+    center_head_layout,
+    centerpoint_pillar,
+    detector_layout,
+    pfn_layout,
+    second_fpn_layout,
+    second_layout,
+)
 
 
 def shapes(module):
@@ -171,7 +176,6 @@ def test_pointpillars_parts_build_with_mmdet3d_layout():
 
 def test_separate_head_and_center_head_layouts_for_our_configs():
     from mmengine.config import Config
-    import pathlib
     cfg = Config.fromfile(str(REPO_ROOT / "configs/_base_/models/rgd3d_tj4d.py"))
     head_cfg = cfg.model.pts_bbox_head.to_dict()
     head = MODELS.build(dict(head_cfg, train_cfg=cfg.model.train_cfg.pts, test_cfg=cfg.model.test_cfg.pts))
@@ -245,7 +249,8 @@ MMDET3D_DEFAULTS = [
                           init_cfg=None, num_cls=1)),
     ("PillarFeatureNet", dict(in_channels=4, feat_channels=(64,), with_distance=False, with_cluster_center=True,
                               with_voxel_center=True, voxel_size=(0.2, 0.2, 4),
-                              point_cloud_range=(0, -40, -3, 70.4, 40, 1), norm_cfg=dict(type="BN1d", eps=1e-3, momentum=0.01), mode="max", legacy=True)),
+                              point_cloud_range=(0, -40, -3, 70.4, 40, 1),
+                              norm_cfg=dict(type="BN1d", eps=1e-3, momentum=0.01), mode="max", legacy=True)),
     ("PointPillarsScatter", dict(in_channels=64, output_shape=[496, 432])),
     ("Voxelization", dict(voxel_size=[0.2, 0.2, 4], point_cloud_range=[0, -40, -3, 70.4, 40, 1], max_num_points=32,
                           max_voxels=20000, deterministic=True)),

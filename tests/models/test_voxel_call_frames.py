@@ -12,7 +12,6 @@ from mmengine.config import Config
 from rgd3d_plugin.ops.bev_gaussian_projection import project_gaussians_bev
 from rgd3d_plugin.ops.bev_gaussian_splat_ref import rasterize_bev_ref
 from rgd3d_plugin.registry import MODELS, TRANSFORMS
-
 from tests import REPO_ROOT
 
 CONFIGS = REPO_ROOT / "configs" / "_base_"

@@ -3,10 +3,10 @@ import platform
 
 import pytest
 import torch
-from tests.no_skip import machine_has, skip_machine_lacks
-from tests.ops.cpu_capabilities import cpu_flags, runnable_capabilities, splat_workload
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info
+from tests.no_skip import machine_has, skip_machine_lacks
+from tests.ops.cpu_capabilities import cpu_flags, runnable_capabilities, splat_workload
 
 
 def test_build_info_reports_the_compiled_and_the_selected_path(monkeypatch):

@@ -3,7 +3,6 @@ import pytest
 import torch
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info, require_backend
-
 from tests.no_skip import machine_has
 
 RANGE, SHAPE = (0.0, -4.0, 8.0, 4.0), (16, 16)
@@ -93,7 +92,8 @@ def test_value_checks_can_be_switched_off():
 
 
 @pytest.mark.parametrize("backend", ["cpu", "torch"])
-@pytest.mark.parametrize("change, first_bad", [(lambda t: t + 1, 1), (lambda t: t.index_fill(0, torch.tensor([3]), -4), 3)])
+@pytest.mark.parametrize("change, first_bad", [(lambda t: t + 1, 1),
+                                               (lambda t: t.index_fill(0, torch.tensor([3]), -4), 3)])
 def test_batch_idx_out_of_range_raises_on_every_backend_without_value_checks(backend, change, first_bad):
     # good() has batch_idx [0, 1, 1, 0, 1] and B = 2: +1 puts index 1 (value 2) first out of range; the fill
     # puts -4 at index 3 only. Every backend names the first bad index and its value, never drops the Gaussian.

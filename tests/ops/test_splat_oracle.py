@@ -4,10 +4,10 @@ Every test runs once per CPU code path this machine has (baseline and AVX2, see 
 """
 import pytest
 import torch
-from tests.ops.cpu_capabilities import runnable_capabilities
-from tests.ops.splat_oracle import oracle_splat
 
 from rgd3d_plugin.ops import bev_gaussian_splat, build_info
+from tests.ops.cpu_capabilities import runnable_capabilities
+from tests.ops.splat_oracle import oracle_splat
 
 BEV_RANGE = (-2.0, -1.0, 2.0, 1.5)  # 0.25 m pixels on a 10 x 16 map
 BEV_SHAPE = (10, 16)
@@ -118,13 +118,15 @@ def test_equal_heights_match_oracle(backend):
 @pytest.mark.parametrize("axis", [0, 1])
 def test_equal_heights_composite_by_x_then_y_closed_form(backend, axis):
     # Three isotropic opacity-0.6 Gaussians at one height, 0.1 m apart along x (axis 0; y equal) or along y
-    # (axis 1; x equal) around pixel (2, 3) of a 1 m grid, given in the order 2, 0, 1. alpha_k = 0.6 exp(-d_k² / 2σ²)
-    # with σ² = s² + eps2d, and they composite by ascending x (then y): F = a0 f0 + (1 - a0) a1 f1 + (1 - a0)(1 - a1) a2 f2.
+    # (axis 1; x equal) around pixel (2, 3) of a 1 m grid, given in the order 2, 0, 1.
+    # alpha_k = 0.6 exp(-d_k² / 2σ²) with σ² = s² + eps2d, and they composite by ascending x (then y):
+    # F = a0 f0 + (1 - a0) a1 f1 + (1 - a0)(1 - a1) a2 f2.
     s, eps2d, o = 0.5, 0.3, 0.6
     offsets = torch.tensor([-0.1, 0.0, 0.1], dtype=torch.float64)
     means = torch.tensor([[3.5, 2.5, 1.0]] * 3, dtype=torch.float64)
     means[:, axis] += offsets
-    features = torch.tensor([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], dtype=torch.float64) * torch.tensor([[1.0], [10.0], [100.0]])
+    features = (torch.tensor([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], dtype=torch.float64)
+                * torch.tensor([[1.0], [10.0], [100.0]]))
     alpha = o * torch.exp(-offsets ** 2 / (2 * (s * s + eps2d)))
     weights = torch.stack([alpha[0], (1 - alpha[0]) * alpha[1], (1 - alpha[0]) * (1 - alpha[1]) * alpha[2]])
     expected = (weights[:, None] * features).sum(0)

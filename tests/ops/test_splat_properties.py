@@ -3,9 +3,8 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.ops.cpu_capabilities import splat_workload
-
 from rgd3d_plugin.ops import bev_gaussian_splat
+from tests.ops.cpu_capabilities import splat_workload
 
 RANGE, SHAPE = (-3.0, -2.0, 3.0, 2.5), (9, 12)  # 0.5 m pixels
 

@@ -13,7 +13,6 @@ import yaml
 from tests import REPO_ROOT
 from tests.packaging.config_results import result_line, without_scope
 
-
 USER_CONFIG = textwrap.dedent("""
     _base_ = ['rgd3d_plugin::rgd3d/rgd3d_vod.py']
     model = dict(pts_bbox_head=dict(loss_gaussian=dict(loss_weight=0.5)))

@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+
 from tests import REPO_ROOT
 from tests.packaging.config_results import result_line, without_scope
 

@@ -18,8 +18,8 @@ import zipfile
 import pytest
 
 from tests import REPO_ROOT
-from tests.packaging.config_results import result_line
 from tests.interop.doc_configs import config_snippets
+from tests.packaging.config_results import result_line
 
 pytestmark = pytest.mark.slow
 

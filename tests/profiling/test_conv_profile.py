@@ -5,8 +5,12 @@ import pytest
 import torch
 from torch import nn
 
-from rgd3d_plugin.profiling.conv_profile import (convolution_flops, convolution_rates, convolution_time,
-                                              is_convolution_event)
+from rgd3d_plugin.profiling.conv_profile import (
+    convolution_flops,
+    convolution_rates,
+    convolution_time,
+    is_convolution_event,
+)
 
 
 def _conv_flops(c_in, c_out, k, h_out, w_out, groups=1):

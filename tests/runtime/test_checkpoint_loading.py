@@ -20,10 +20,8 @@ from mmengine.runner.checkpoint import CheckpointLoader
 
 from rgd3d_plugin.runtime import checkpoint_loading
 from rgd3d_plugin.runtime.checkpoint_loading import UNSAFE_ENV, UnsafeCheckpointError, load_from_local_safe
-
 from tests import REPO_ROOT
 from tests.toy import TOY_RUNTIME_CONFIG
-
 
 # A plain mmengine Runner (no RGD3DRunner, no rgd3d_plugin.engine): a model and a dataset of its own,
 # `custom_imports=['rgd3d_plugin']` as an mmdet3d config would say, and `load_from` / resume / a save.

@@ -6,7 +6,6 @@ from rgd3d_plugin.datasets.synthetic.calibration import fallback_calib_text
 from rgd3d_plugin.datasets.synthetic.profiles import get_profile
 from rgd3d_plugin.runtime.shared_data import SHARED_DATA_ENV, shared_data_dir
 from rgd3d_plugin.testing.scripts import load_script
-
 from tests import REPO_ROOT
 
 

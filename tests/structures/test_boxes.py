@@ -8,8 +8,14 @@ import pytest
 import torch
 
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label
-from rgd3d_plugin.structures import (box_corners_3d, camera_to_radar_boxes, points_in_boxes,
-                                     radar_boxes_to_kitti_annos, radar_to_camera_boxes, wrap_angle)
+from rgd3d_plugin.structures import (
+    box_corners_3d,
+    camera_to_radar_boxes,
+    points_in_boxes,
+    radar_boxes_to_kitti_annos,
+    radar_to_camera_boxes,
+    wrap_angle,
+)
 
 # A radar -> camera transform without the small calibration rotation: camera x = -radar y,
 # camera y = -radar z, camera z = radar x, plus a translation.

@@ -4,17 +4,21 @@ import math
 import numpy as np
 import pytest
 
+from rgd3d_plugin.structures.rotated_overlap import (
+    bev_corners,
+    bev_intersection_aligned,
+    bev_iou,
+    camera_iou_3d,
+    camera_ious_aligned,
+)
 from tests.evaluation.reference import intersection_area as reference_intersection
-
-from rgd3d_plugin.structures.rotated_overlap import (bev_corners, bev_intersection_aligned, bev_iou,
-                                                     camera_iou_3d, camera_ious_aligned)
 
 
 def monte_carlo_intersection(box_a, box_b, n=400_000, seed=0):
     """Uniform samples in a's rectangle, tested against b in b's local frame."""
     rng = np.random.default_rng(seed)
-    x, z, l, w, ry = box_a
-    u, v = rng.uniform(-l / 2, l / 2, n), rng.uniform(-w / 2, w / 2, n)
+    x, z, length, w, ry = box_a
+    u, v = rng.uniform(-length / 2, length / 2, n), rng.uniform(-w / 2, w / 2, n)
     px = x + u * math.cos(ry) + v * math.sin(ry)
     pz = z - u * math.sin(ry) + v * math.cos(ry)
     bx, bz, bl, bw, bry = box_b
@@ -22,7 +26,7 @@ def monte_carlo_intersection(box_a, box_b, n=400_000, seed=0):
     lu = du * math.cos(bry) - dv * math.sin(bry)
     lv = du * math.sin(bry) + dv * math.cos(bry)
     inside = (np.abs(lu) <= bl / 2) & (np.abs(lv) <= bw / 2)
-    return l * w * inside.mean(), l * w * math.sqrt(inside.mean() * (1 - inside.mean()) / n)
+    return length * w * inside.mean(), length * w * math.sqrt(inside.mean() * (1 - inside.mean()) / n)
 
 
 def _random_boxes(rng, n):

@@ -5,9 +5,7 @@ import sys
 
 import pytest
 
-from rgd3d_plugin.testing.vod_devkit import (DEVKIT_PYTHON_ENV, DEVKIT_REQUIRED_ENV, find_devkit_python,
-                                             run_vod_devkit)
-
+from rgd3d_plugin.testing.vod_devkit import DEVKIT_PYTHON_ENV, DEVKIT_REQUIRED_ENV, find_devkit_python, run_vod_devkit
 from tests import REPO_ROOT
 from tests.no_skip import NO_SKIP_ENV
 

@@ -9,7 +9,6 @@ from mmengine.config import Config
 from rgd3d_plugin.datasets.info_builder import create_infos, tj4d_layout, vod_layout
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label, read_points
 from rgd3d_plugin.testing.scripts import load_script
-
 from tests import REPO_ROOT
 
 create_data = load_script(REPO_ROOT / "tools" / "create_data.py")
@@ -95,7 +94,8 @@ def test_vod_layouts_authors_naming_and_fallbacks(tmp_path, vod_example):
     _link(radar, tmp_path / "a" / "radar_5frames")
     layout = vod_layout(str(tmp_path / "a"), 5)
     assert layout.radar_folder == "radar_5frames" and layout.info_prefix == "vod_radar_5_scans"
-    assert Config.fromfile(str(REPO_ROOT / "configs" / "_base_" / "datasets" / "vod.py")).info_prefix == layout.info_prefix
+    vod_config = Config.fromfile(str(REPO_ROOT / "configs" / "_base_" / "datasets" / "vod.py"))
+    assert vod_config.info_prefix == layout.info_prefix
     # the release layout: radar_5_scans with its own velodyne; calib, labels, images and splits from radar/
     _link(radar, tmp_path / "b" / "radar")
     _link(radar / "training" / "velodyne", tmp_path / "b" / "radar_5_scans" / "training" / "velodyne")

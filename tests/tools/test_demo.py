@@ -14,7 +14,6 @@ import pytest
 from matplotlib.colors import to_rgb
 
 from rgd3d_plugin.visualization import GT_COLOR
-
 from tests import REPO_ROOT
 
 CONFIG = REPO_ROOT / "configs" / "demo" / "rgd3d_demo.py"
@@ -98,8 +97,8 @@ def test_visualize_selected_frames_and_errors(demo_dir, tmp_path):
     out = _tool("visualize.py", CONFIG, _checkpoint(demo_dir), "--out-dir", tmp_path, "--frames", val[0],
                 *_opts(demo_dir))
     assert out.split() == [str(tmp_path / f"{val[0]}_bev.png")]
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "visualize.py"), str(CONFIG), _checkpoint(demo_dir),
-                           "--out-dir", str(tmp_path), "--frames", "nope", *_opts(demo_dir)],
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "visualize.py"), str(CONFIG),
+                           _checkpoint(demo_dir), "--out-dir", str(tmp_path), "--frames", "nope", *_opts(demo_dir)],
                           env=_env(), capture_output=True, text=True, cwd=REPO_ROOT)
     assert proc.returncode != 0 and "--frames: ['nope'] are not in the test set" in proc.stderr
 

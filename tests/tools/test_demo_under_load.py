@@ -12,10 +12,9 @@ import sys
 
 import pytest
 
-from rgd3d_plugin.testing.scripts import load_script
 from rgd3d_plugin.runtime.checkpoint_loading import load_from_local_safe
 from rgd3d_plugin.runtime.threads import THREADS_ENV
-
+from rgd3d_plugin.testing.scripts import load_script
 from tests import REPO_ROOT
 
 pytestmark = [pytest.mark.slow, pytest.mark.alone]  # its busy loop must be the only other job

@@ -4,7 +4,6 @@ import pytest
 
 from rgd3d_plugin.datasets.synthetic import generate_dataset, get_profile
 from rgd3d_plugin.testing.scripts import load_script
-
 from tests import REPO_ROOT
 
 

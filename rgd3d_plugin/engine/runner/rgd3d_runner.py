@@ -12,9 +12,9 @@ from mmengine.runner import Runner
 from torch import nn
 
 from rgd3d_plugin.engine.runner.checkpoint_files import find_resumable_checkpoint, partial_name
-from rgd3d_plugin.runtime.atomic_write import publish
 from rgd3d_plugin.engine.runner.cpu_distributed import init_cpu_process_group
 from rgd3d_plugin.registry import RUNNERS
+from rgd3d_plugin.runtime.atomic_write import publish
 
 
 @RUNNERS.register_module()

@@ -72,7 +72,8 @@ class PillarFeatureNet(nn.Module):
 
     def __init__(self, in_channels: int = 4, feat_channels: Sequence[int] = (64,), with_distance: bool = False,
                  with_cluster_center: bool = True, with_voxel_center: bool = True,
-                 voxel_size: Sequence[float] = (0.2, 0.2, 4), point_cloud_range: Sequence[float] = (0, -40, -3, 70.4, 40, 1),
+                 voxel_size: Sequence[float] = (0.2, 0.2, 4),
+                 point_cloud_range: Sequence[float] = (0, -40, -3, 70.4, 40, 1),
                  norm_cfg: Optional[dict] = _BN1D, mode: str = "max", legacy: bool = True):
         super().__init__()
         if len(feat_channels) == 0:

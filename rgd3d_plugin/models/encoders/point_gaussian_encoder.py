@@ -63,8 +63,8 @@ class PointGaussianEncoder(nn.Module):
         """Re-applies the authors' zero offset rows (after any generic initialisation of the detector)."""
         self.attributes.init_weights()
 
-    def forward(self, points: Union[torch.Tensor, Sequence[torch.Tensor]], *args, batch_idx: Optional[torch.Tensor] = None,
-                batch_size: Optional[int] = None, **kwargs) -> Gaussians:
+    def forward(self, points: Union[torch.Tensor, Sequence[torch.Tensor]], *args,
+                batch_idx: Optional[torch.Tensor] = None, batch_size: Optional[int] = None, **kwargs) -> Gaussians:
         """Encodes a batch of frames.
 
         Call forms:

@@ -8,8 +8,16 @@ from mmengine.logging import print_log
 from mmengine.model import BaseModule, ModuleList
 from mmengine.structures import InstanceData
 
-from rgd3d_plugin.models.layers import (BOX_CODE_SIZE, BOX_SIZE, REGRESSION_HEADS, VELOCITY_HEAD, ConvModule,
-                                        box_code_size, box_size, clamp_finite)
+from rgd3d_plugin.models.layers import (
+    BOX_CODE_SIZE,
+    BOX_SIZE,
+    REGRESSION_HEADS,
+    VELOCITY_HEAD,
+    ConvModule,
+    box_code_size,
+    box_size,
+    clamp_finite,
+)
 from rgd3d_plugin.registry import MODELS, TASK_UTILS, build_nested
 from rgd3d_plugin.structures.boxes import wrap_angle
 

@@ -9,7 +9,6 @@ from torch import nn
 from .conv import build_activation_layer, build_conv_layer
 from .norm import build_norm_layer
 
-
 _RELU = MappingProxyType(dict(type="ReLU"))
 
 

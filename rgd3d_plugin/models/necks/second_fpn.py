@@ -5,8 +5,14 @@ import torch
 from mmengine.model import BaseModule
 from torch import nn
 
-from rgd3d_plugin.models.layers import (BEV_NORM_CFG, NO_BIAS_CONV_CFG, NO_BIAS_UPSAMPLE_CFG, build_conv_layer,
-                                        build_norm_layer, build_upsample_layer)
+from rgd3d_plugin.models.layers import (
+    BEV_NORM_CFG,
+    NO_BIAS_CONV_CFG,
+    NO_BIAS_UPSAMPLE_CFG,
+    build_conv_layer,
+    build_norm_layer,
+    build_upsample_layer,
+)
 from rgd3d_plugin.registry import MODELS
 
 

@@ -28,9 +28,10 @@ class GaussianSplatScatter(nn.Module):
             PointGaussianEncoder's outputs are valid by construction (sigmoid scales, unit quaternions).
     """
 
-    def __init__(self, in_channels: int, output_shape: Sequence[int], point_cloud_range: Optional[Sequence[float]] = None,
-                 eps2d: float = 0.3, alpha_min: float = 1 / 255, alpha_max: float = 0.99, t_min: float = 1e-4,
-                 backend: str = "auto", check_values: bool = False, pc_range: Optional[Sequence[float]] = None):
+    def __init__(self, in_channels: int, output_shape: Sequence[int],
+                 point_cloud_range: Optional[Sequence[float]] = None, eps2d: float = 0.3, alpha_min: float = 1 / 255,
+                 alpha_max: float = 0.99, t_min: float = 1e-4, backend: str = "auto", check_values: bool = False,
+                 pc_range: Optional[Sequence[float]] = None):
         super().__init__()
         pcr = resolve_point_cloud_range(point_cloud_range, pc_range)
         if len(output_shape) != 2:

@@ -3,7 +3,7 @@ import pathlib
 
 import numpy as np
 
-from rgd3d_plugin.datasets.synthetic import generate_dataset, generate_frame, frame_rng, get_profile
+from rgd3d_plugin.datasets.synthetic import frame_rng, generate_dataset, generate_frame, get_profile
 from rgd3d_plugin.datasets.synthetic.calibration import load_calibration
 
 

@@ -10,7 +10,6 @@ from rgd3d_plugin.datasets.synthetic import frame_rng, generate_dataset, generat
 from rgd3d_plugin.datasets.synthetic.calibration import load_calibration
 from rgd3d_plugin.registry import DATASETS
 from rgd3d_plugin.testing.scripts import load_script
-
 from tests import REPO_ROOT
 from tests.datasets.helpers import ground_truth_as_predictions
 

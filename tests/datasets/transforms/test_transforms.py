@@ -7,12 +7,20 @@ import pytest
 import torch
 
 from rgd3d_plugin.datasets.kitti_io import read_calib, read_label, write_points
-from rgd3d_plugin.datasets.transforms import (GlobalRotScaleTrans, LoadAnnotations3D, LoadPointsFromFile,
-                                              ObjectNameFilter, ObjectRangeFilter, Pack3DDetInputs, PointShuffle,
-                                              PointsRangeFilter, RandomFlip3D, RemoveDuplicatePoints)
+from rgd3d_plugin.datasets.transforms import (
+    GlobalRotScaleTrans,
+    LoadAnnotations3D,
+    LoadPointsFromFile,
+    ObjectNameFilter,
+    ObjectRangeFilter,
+    Pack3DDetInputs,
+    PointShuffle,
+    PointsRangeFilter,
+    RandomFlip3D,
+    RemoveDuplicatePoints,
+)
 from rgd3d_plugin.structures import camera_to_radar_boxes, points_in_boxes
 from rgd3d_plugin.structures.data_sample import Det3DDataSample
-
 from tests import REPO_ROOT
 
 CONFIGS = REPO_ROOT / "configs" / "_base_" / "datasets"
@@ -221,6 +229,7 @@ def test_load_annotations_and_pack():
 def test_tj4d_train_pipeline_on_empty_single_and_large_frames(tmp_path, num_points):
     from mmengine.config import Config
     from mmengine.dataset import Compose
+
     from rgd3d_plugin.registry import TRANSFORMS
     cfg = Config.fromfile(str(CONFIGS / "tj4d.py"))
     pipeline = Compose([TRANSFORMS.build(t) for t in cfg.train_pipeline])

@@ -2,7 +2,6 @@
 import torch
 
 from rgd3d_plugin.registry import MODELS
-
 from tests.models.det_helpers import tiny_model_cfg
 
 

@@ -7,7 +7,6 @@ import torch
 from mmengine.config import Config
 
 from rgd3d_plugin.registry import MODELS
-
 from tests import REPO_ROOT
 from tests.models.det_helpers import make_sample, narrow_layers
 

@@ -7,7 +7,6 @@ import pytest
 import torch
 
 from rgd3d_plugin.structures.rotated_overlap import bev_iou
-
 from tests import REPO_ROOT
 from tests.models.det_helpers import load_real_frame, small_config_model
 

@@ -8,7 +8,6 @@ import torch
 
 from rgd3d_plugin.models.heads import center_head
 from rgd3d_plugin.registry import MODELS
-
 from tests.models.det_helpers import make_sample, random_points, tiny_model_cfg
 
 CAR = [3.0, 0.5, -1.0, 4.0, 1.8, 1.5, 0.4]

@@ -6,7 +6,6 @@ import torch
 from mmengine.config import Config
 
 from rgd3d_plugin.registry import MODELS
-
 from tests import REPO_ROOT
 from tests.models.det_helpers import load_real_frame, make_sample, narrow_layers, small_config_model
 

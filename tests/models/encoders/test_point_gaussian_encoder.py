@@ -5,8 +5,14 @@ import torch
 from rgd3d_plugin.models.encoders import PointGaussianEncoder
 from rgd3d_plugin.registry import MODELS
 from rgd3d_plugin.structures import Gaussians
-from tests.models.encoder_helpers import (TJ4D_RANGE, VOD_RANGE, authors_encoder_cfg, random_frames, tj4d_frames,
-                             vod_frames)
+from tests.models.encoder_helpers import (
+    TJ4D_RANGE,
+    VOD_RANGE,
+    authors_encoder_cfg,
+    random_frames,
+    tj4d_frames,
+    vod_frames,
+)
 
 SMALL_RANGE = [0.0, -3.0, -1.0, 6.0, 3.0, 2.0]
 

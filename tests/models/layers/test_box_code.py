@@ -1,7 +1,15 @@
 """The box-code sizes against mmdet3d's CenterPoint layout: the regression code is the branches' channels
 concatenated in REGRESSION_HEADS order, and a decoded box is x, y, z, dx, dy, dz, yaw (then vx, vy)."""
-from rgd3d_plugin.models.layers import (BOX_CODE_SIZE, BOX_CODE_SIZE_WITH_VELOCITY, BOX_SIZE, BOX_SIZE_WITH_VELOCITY,
-                                        REGRESSION_HEADS, VELOCITY_HEAD, box_code_size, box_size)
+from rgd3d_plugin.models.layers import (
+    BOX_CODE_SIZE,
+    BOX_CODE_SIZE_WITH_VELOCITY,
+    BOX_SIZE,
+    BOX_SIZE_WITH_VELOCITY,
+    REGRESSION_HEADS,
+    VELOCITY_HEAD,
+    box_code_size,
+    box_size,
+)
 
 # mmdet3d's CenterPoint configs: (output channels, convolutions) of each regression branch.
 MMDET3D_COMMON_HEADS = dict(reg=(2, 2), height=(1, 2), dim=(3, 2), rot=(2, 2), vel=(2, 2))

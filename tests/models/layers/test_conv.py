@@ -4,8 +4,13 @@ import pytest
 import torch
 from torch import nn
 
-from rgd3d_plugin.models.layers import (NO_BIAS_CONV_CFG, NO_BIAS_UPSAMPLE_CFG, build_activation_layer,
-                                        build_conv_layer, build_upsample_layer)
+from rgd3d_plugin.models.layers import (
+    NO_BIAS_CONV_CFG,
+    NO_BIAS_UPSAMPLE_CFG,
+    build_activation_layer,
+    build_conv_layer,
+    build_upsample_layer,
+)
 
 
 def test_a_conv_takes_its_bias_from_the_caller_or_the_config():

@@ -6,7 +6,6 @@ import torch.nn.functional as F
 from torch import nn
 
 from rgd3d_plugin.models.necks import SECONDFPN
-
 from tests.models.batch_norm_oracle import BN_EPS, batch_norm, randomise_batch_norms
 
 # float64 keeps 2.2e-16 relative per operation; each level is one deconv (or conv) of at most 32 channels, then

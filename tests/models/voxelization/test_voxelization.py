@@ -5,7 +5,6 @@ import pytest
 import torch
 
 from rgd3d_plugin.models.voxelization import Voxelization
-
 from tests.models.pillar_helpers import PCR, VOXEL, random_points
 
 
