@@ -7,7 +7,7 @@ folder, which would compile everything twice).
 
 The sources under csrc/ops/cpu/capability/ are compiled once per CPU capability, as ATen builds its CPU kernels:
 baseline flags, and on x86-64 again with -mavx2 -mfma, each into its own namespace (RGD3D_CPU_CAPABILITY); the
-library picks one at run time (csrc/ops/cpu/cpu_capability.h). This works with GCC and clang alike.
+library picks one at run time (csrc/ops/cpu/core/cpu_capability.h). This works with GCC and clang alike.
 """
 import glob
 import os
@@ -16,7 +16,6 @@ import shutil
 
 from setuptools import setup
 from setuptools.command.build_py import build_py
-from setuptools.command.editable_wheel import editable_wheel
 
 # name -> extra compiler flags. Both with -fno-trapping-math: the vectorised alpha loops need it (same values).
 _CPU_CAPABILITIES = {"default": ["-fno-trapping-math"]}
@@ -31,7 +30,8 @@ def _extensions():
 
     root = os.path.dirname(os.path.abspath(__file__))
     cpu_sources = sorted(glob.glob(os.path.join("csrc", "ops", "*.cpp"))
-                         + glob.glob(os.path.join("csrc", "ops", "cpu", "*.cpp")))
+                         + glob.glob(os.path.join("csrc", "ops", "cpu", "*.cpp"))
+                         + glob.glob(os.path.join("csrc", "ops", "cpu", "core", "*.cpp")))
     cuda_sources = sorted(glob.glob(os.path.join("csrc", "ops", "cuda", "*.cu"))
                           + glob.glob(os.path.join("csrc", "ops", "cuda", "*.cpp")))
     want_cuda = os.environ.get("FORCE_CUDA", "0") == "1" or (torch.cuda.is_available() and CUDA_HOME is not None)
@@ -85,35 +85,36 @@ def _cmdclass():
     return {"build_ext": BuildWithCpuCapabilities}
 
 
-# ---- Interpreter start-up hook: a .pth file at site-packages' top level imports rgd3d_plugin_startup.py at every
-# start-up, so that mmengine reads `rgd3d_plugin::` bases in a process that imported nothing of ours (the module's
-# docstring says how it stays cheap). A .pth runs in name order: this one sorts after setuptools'
-# `__editable__.*.pth`, whose finder serves the module in an editable install.
+# ---- Interpreter start-up hook: rgd3d_plugin_startup.pth (beside this file) at site-packages' top level imports
+# rgd3d_plugin_startup.py at every start-up, so that mmengine reads `rgd3d_plugin::` bases in a process that
+# imported nothing of ours (rgd3d_plugin/integration/startup_hook.py says what it does and how it stays cheap).
+# A wheel gets it from build_py below; an editable wheel from the build backend (build_backend/). A .pth runs in
+# name order: this one sorts after setuptools' `__editable__.*.pth`, whose finder serves the module in an
+# editable install.
 STARTUP_PTH = "rgd3d_plugin_startup.pth"
-STARTUP_PTH_LINE = "import rgd3d_plugin_startup\n"
 
 
 # ---- Packaged configs: configs/ ships as rgd3d_plugin/.mim/configs, where mmengine resolves a config base
 # written `rgd3d_plugin::rgd3d/rgd3d_vod.py` (the layout mmdet3d uses for `mmdet3d::`; how mmengine finds the
-# folder: rgd3d_plugin/config_provider.py). mmengine also reads `.mim/model-index.yml` first; an empty index
+# folder: rgd3d_plugin/integration/config_table.py). mmengine also reads `.mim/model-index.yml` first; an empty index
 # sends every lookup to `.mim/configs/<path>`.
 class BuildPyWithConfigs(build_py):
-    """build_py that also copies the repository's configs/ into the built package and writes the start-up .pth
-    beside it (not in editable mode: there the package is the repository's folder, whose .mim/configs is a link
-    to configs/ and .mim/model-index.yml the same empty index; EditableWheelWithStartupPth adds the .pth)."""
+    """build_py that also copies the repository's configs/ into the built package and the start-up .pth beside it
+    (not in editable mode: there the package is the repository's folder, whose .mim/configs is a link to configs/
+    and .mim/model-index.yml the same empty index; the build backend adds the .pth to an editable wheel)."""
 
     def run(self) -> None:
         super().run()
         if getattr(self, "editable_mode", False):
             return
+        root = os.path.dirname(os.path.abspath(__file__))
         mim = os.path.join(self.build_lib, "rgd3d_plugin", ".mim")
         shutil.rmtree(mim, ignore_errors=True)
-        configs = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
+        configs = os.path.join(root, "configs")
         shutil.copytree(configs, os.path.join(mim, "configs"), ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         with open(os.path.join(mim, "model-index.yml"), "w", encoding="utf-8") as f:
             f.write("Import: []\n")
-        with open(os.path.join(self.build_lib, STARTUP_PTH), "w", encoding="utf-8") as f:
-            f.write(STARTUP_PTH_LINE)
+        shutil.copyfile(os.path.join(root, STARTUP_PTH), os.path.join(self.build_lib, STARTUP_PTH))
 
     def get_outputs(self, include_bytecode=True):
         outputs = super().get_outputs(include_bytecode)
@@ -122,38 +123,6 @@ class BuildPyWithConfigs(build_py):
         return outputs + [os.path.join(self.build_lib, STARTUP_PTH)]
 
 
-class _WithStartupPth:
-    """An editable-install strategy of setuptools that also writes the start-up .pth into the wheel's top level."""
-
-    def __init__(self, strategy) -> None:
-        self._strategy = strategy
-
-    def __call__(self, wheel, files, mapping) -> None:
-        self._strategy(wheel, files, mapping)
-        wheel.writestr(STARTUP_PTH, STARTUP_PTH_LINE)  # the wheel's RECORD lists it: pip uninstalls it
-
-    def __enter__(self):
-        self._strategy.__enter__()
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        self._strategy.__exit__(*exc_info)
-
-
-class EditableWheelWithStartupPth(editable_wheel):
-    """editable_wheel whose wheel also carries the start-up .pth.
-
-    setuptools builds a PEP 660 editable wheel from a finder and its own .pth only: build_py's extra outputs do
-    not reach it, whatever get_outputs says (its default, lenient strategy ignores them; the strict one links them
-    into build/, which is no site directory). The strategy, whichever mode picks it, writes the wheel's files, so
-    it gets one more. `_select_strategy` is setuptools' own (private) method: setuptools is pinned < 81, and
-    tests/packaging/test_startup_hook.py fails in an editable .venv that lacks the .pth."""
-
-    def _select_strategy(self, name, tag, build_lib):
-        return _WithStartupPth(super()._select_strategy(name, tag, build_lib))
-
-
 # RGD3D_WITH_OPS=0: the package without its op library (the module docstring says when).
 _WITH_OPS = os.environ.get("RGD3D_WITH_OPS", "1") != "0"
-setup(ext_modules=_extensions() if _WITH_OPS else [], cmdclass={**_cmdclass(), "build_py": BuildPyWithConfigs,
-                                                              "editable_wheel": EditableWheelWithStartupPth})
+setup(ext_modules=_extensions() if _WITH_OPS else [], cmdclass={**_cmdclass(), "build_py": BuildPyWithConfigs})

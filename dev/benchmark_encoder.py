@@ -86,7 +86,7 @@ def build_pairs(dims, pcr, shape, z_size):
     pps = PointPillarsScatter(64, shape).eval()
 
     def run_pge(points):
-        return splat(pge([points]), batch_size=1)
+        return splat(pge(points=[points]), batch_size=1)
 
     def run_pillar(points):
         voxels, coors, num = vox(points)
@@ -104,7 +104,7 @@ def stage_times(pge, splat, points, reps):
     frames = frame_layout.from_list([points], pge.in_channels)
     xyz, batch = points[:, :3].contiguous(), frames.batch_idx
     lfa, gfa = pge.lfa(xyz, points, batch), pge.gfa(points, frames)
-    gaussians = pge([points])
+    gaussians = pge(points=[points])
     return {"radius_neighbors": fastest(lambda: radius_neighbors(xyz, batch, 0.32), reps),
             "lfa_total": fastest(lambda: pge.lfa(xyz, points, batch), reps),
             "gfa": fastest(lambda: pge.gfa(points, frames), reps),

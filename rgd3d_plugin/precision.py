@@ -16,9 +16,6 @@ import torch
 from torch import nn
 
 PRECISIONS = ("fp32", "bf16")
-# The detector's convolutional parts, by their mmdet3d attribute names; the first receives the BEV map and
-# the last returns the maps that are decoded.
-CONV_PARTS = ("pts_backbone", "pts_neck", "pts_bev_proj", "pts_bbox_head")
 _CONV_TYPES = (nn.Conv1d, nn.Conv2d, nn.Conv3d, nn.ConvTranspose1d, nn.ConvTranspose2d, nn.ConvTranspose3d)
 
 
@@ -52,11 +49,12 @@ def resolve_precision(precision: str, device: torch.device) -> Tuple[str, Option
 
 
 def conv_parts(model: nn.Module) -> List[nn.Module]:
-    """The detector's convolutional submodules that exist (pts_neck and pts_bev_proj may be None)."""
-    if any(getattr(model, name, None) is None for name in (CONV_PARTS[0], CONV_PARTS[-1])):
-        raise ValueError(f"{type(model).__name__} has no {CONV_PARTS[0]} and {CONV_PARTS[-1]}: bf16 needs a detector "
-                         f"with mmdet3d's attribute names")
-    return [getattr(model, name) for name in CONV_PARTS if getattr(model, name, None) is not None]
+    """The detector's convolutional parts, through its `dense_network()` interface (backbone, neck, projection,
+    head: those that exist): the first receives the BEV map and the last returns the maps that are decoded."""
+    if not callable(getattr(model, "dense_network", None)):
+        raise ValueError(f"{type(model).__name__} has no dense_network(): bf16 needs a detector that exposes its "
+                         f"convolutional part (RadarGaussianDet3D does)")
+    return model.dense_network().conv_parts
 
 
 def _bev_map_to_bf16(module: nn.Module, args: tuple) -> tuple:

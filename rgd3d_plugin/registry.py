@@ -5,8 +5,12 @@ into it: mmengine imports it on the registry's first lookup, so a config with `d
 needs no `custom_imports`. A registry nothing of ours registers into has none; mmengine's fallback for
 it calls `rgd3d_plugin.utils.register_all_modules`.
 """
+from typing import Optional
+
 from mmengine import registry as root
 from mmengine.registry import Registry
+
+from rgd3d_plugin.integration.scopes import nested_type
 
 _SCOPE = "rgd3d_plugin"
 
@@ -40,34 +44,32 @@ INFERENCERS = _child("inferencer", root.INFERENCERS, ["rgd3d_plugin.apis"])
 FUNCTIONS = _child("function", root.FUNCTIONS)
 
 
-# Scopes whose names in a config mean "the component this plugin re-implements": mmdet3d's configs name
-# mmdet's losses `mmdet.GaussianFocalLoss`, and a part of ours must be ours whatever is installed.
-_REIMPLEMENTED_SCOPES = ("mmdet", "mmdet3d")
-
-
-def build_nested(registry: Registry, cfg: dict):
+def build_nested(registry: Registry, cfg: dict, key: Optional[str] = None):
     """Builds a part of one of this plugin's components in the plugin's scope.
 
     mmengine builds a config under the current default scope, so inside an mmdet3d Runner a nested
-    `dict(type='SeparateHead')` would otherwise be mmdet3d's. Here a type without a scope, or with the scope
-    `mmdet` / `mmdet3d` naming a type this plugin registers, is looked up in this plugin's registry; another
-    explicit scope (`other_pkg.Type`) and an explicit `_scope_` are honoured as written.
+    `dict(type='SeparateHead')` would otherwise be mmdet3d's. Here a type without a scope is looked up in this
+    plugin's registry (then mmengine's root); a type written `mmdet.<Type>` / `mmdet3d.<Type>` that this plugin
+    registers is built as this plugin's, with a logged note, and any other scope, or an explicit `_scope_`, is
+    honoured as written (the rule and its switch: `rgd3d_plugin/integration/scopes.py`).
 
     Args:
         registry: one of this module's registries (MODELS, TASK_UTILS, ...).
         cfg: the part's config (a dict with `type`).
+        key: the part's key in its component's config (e.g. `loss_cls`), which the note and errors name.
 
     Returns:
         The built object.
+
+    Raises:
+        TypeError: if `cfg` is no dict with a `type`.
+        ValueError: if no scope tried provides the type (the message names the key and the scopes tried).
     """
+    key = key or f"a {registry.name} part"
     if not isinstance(cfg, dict) or "type" not in cfg:
-        raise TypeError(f"a {registry.name} config must be a dict with a 'type', got {cfg!r}")
+        raise TypeError(f"{key} must be a dict with a 'type', got {cfg!r}")
     cfg = dict(cfg)
-    obj_type = cfg["type"]
-    if isinstance(obj_type, str) and "." in obj_type:
-        scope, name = obj_type.split(".", 1)
-        registry.import_from_location()
-        if scope in _REIMPLEMENTED_SCOPES and name in registry.module_dict:
-            cfg["type"] = name
-    cfg.setdefault("_scope_", _SCOPE)
+    if "_scope_" not in cfg:
+        cfg["type"] = nested_type(registry, cfg["type"], key)
+        cfg["_scope_"] = _SCOPE
     return registry.build(cfg)

@@ -3,9 +3,11 @@ checks one against the other (tests/test_architecture.py runs the checks).
 
 docs/architecture.md is the one place the rules and the layout are written: the table after the
 marker `<!-- import-rules -->` (which rooms each room may import, and which libraries a room never loads),
-the table after `<!-- import-light -->` (modules whose import loads neither torch nor mmengine) and the
-```text block after `<!-- layout -->` (every package and module of `rgd3d_plugin/`), and the folders of tests/
-that mirror no package, after `<!-- test-folders -->`. Imports are read with
+the table after `<!-- import-light -->` (modules whose import never loads the libraries of their row), the table
+after `<!-- narrow-imports -->` (what a room imports of another only through given modules), the table after
+`<!-- shared-modules -->` (modules that the places named in their row import), the ```text block
+after `<!-- layout -->` (every package and module of `rgd3d_plugin/`), and the folders of tests/ that mirror no
+package, after `<!-- test-folders -->`. Imports are read with
 `ast` from rgd3d_plugin/, tools/ and dev/: module-level and function-level imports both count, and every
 violation is reported with its file, line and level.
 """
@@ -63,6 +65,34 @@ class RoomRule:
     room: str
     may_import: frozenset
     never_loads: frozenset
+
+
+@dataclasses.dataclass(frozen=True)
+class NarrowImport:
+    """One row of the narrow-imports table: what one room (or each part of a room) imports of another only.
+
+    Attributes:
+        importing: the importing room as the doc writes it: `evaluation/`, or `models/*/` for each subpackage
+            of models/.
+        imported: the imported room, written the same way (`models/*/`: any part other than the importer's).
+        only: the modules those imports may target, as the doc writes them (`datasets/kitti_io.py`,
+            `models/layers/` for that package and its modules).
+    """
+    importing: str
+    imported: str
+    only: Tuple[str, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class SharedModule:
+    """One row of the shared-modules table: a module that each of the named places imports.
+
+    Attributes:
+        module: the shared module as the doc writes it (`ops/bev_gaussian_projection.py`).
+        importers: the modules or rooms (`evaluation/folders.py`, `deploy/`) each of which imports it.
+    """
+    module: str
+    importers: Tuple[str, ...]
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -228,6 +258,26 @@ def read_room_rules(text: str) -> Dict[str, RoomRule]:
 def read_light_modules(text: str) -> Dict[str, frozenset]:
     """The import-light table: `| module | importing it never loads |`."""
     return {row[0]: _names(row[1]) for row in _table_after("import-light", text)}
+
+
+def read_narrow_imports(text: str) -> List[NarrowImport]:
+    """The narrow-imports table: `| importing | imported | only through |`."""
+    rows = []
+    for row in _table_after("narrow-imports", text):
+        if len(row) != 3 or not row[2]:
+            raise ValueError(f"narrow-imports row {row} must have 3 cells: importing, imported, only through")
+        rows.append(NarrowImport(row[0], row[1], tuple(sorted(_names(row[2])))))
+    return rows
+
+
+def read_shared_modules(text: str) -> List[SharedModule]:
+    """The shared-modules table: `| module | imported by |`."""
+    rows = []
+    for row in _table_after("shared-modules", text):
+        if len(row) != 2 or not _names(row[1]):
+            raise ValueError(f"shared-modules row {row} must have 2 cells: module, imported by")
+        rows.append(SharedModule(row[0], tuple(sorted(_names(row[1])))))
+    return rows
 
 
 def _text_block_after(marker: str, text: str) -> List[str]:
@@ -433,6 +483,68 @@ def light_import_violations(found: Sequence[Import], modules: Dict[str, pathlib.
                   if not imp.function_level]
         problems += [f"import {module} must not load {'/'.join(sorted(libraries))}: {chain}"
                      for chain in _loaded(starts, by_source, modules, libraries, executed)]
+    return problems
+
+
+def _dotted(path: str) -> str:
+    """`datasets/kitti_io.py` -> `rgd3d_plugin.datasets.kitti_io`; `models/layers/` -> `rgd3d_plugin.models.layers`;
+    `__init__.py` -> `rgd3d_plugin`."""
+    path = path[:-len(".py")] if path.endswith(".py") else path.rstrip("/")
+    return ".".join([PACKAGE] + [part for part in path.split("/") if part != "__init__"])
+
+
+def _within(module: str, other: str) -> bool:
+    """Whether the dotted `module` is `other` or one of its submodules."""
+    return module == other or module.startswith(other + ".")
+
+
+def _part(module: str, place: str, modules: Dict[str, pathlib.Path]) -> Optional[str]:
+    """Which part of `place` (a module `a/b.py`, a room `evaluation/`, or each subpackage of a room, `models/*/`, as
+    the doc's tables write them) the dotted `module` belongs to: the place itself, or the subpackage's name for
+    `models/*/`; None outside it (for `models/*/`, also the modules directly in models/)."""
+    base = _dotted(place[:-len("*/")] if place.endswith("*/") else place)
+    if place.endswith(".py"):
+        return base if module == base else None
+    if not _within(module, base):
+        return None
+    if not place.endswith("*/"):
+        return base
+    child = module[len(base) + 1:].split(".")[0]
+    path = modules.get(f"{base}.{child}") if child else None
+    return child if path is not None and path.name == "__init__.py" else None
+
+
+def narrow_import_violations(found: Iterable[Import], modules: Dict[str, pathlib.Path],
+                             rows: Sequence[NarrowImport]) -> List[str]:
+    """Imports from one room (or part) into another that target none of the modules its row allows, and allowed
+    modules that are no module of the tree."""
+    problems = [f"the narrow-imports table names {path}, which is not a module of the tree"
+                for row in rows for path in row.only if _dotted(path) not in modules]
+    for imp in found:
+        for row in rows:
+            source, target = _part(imp.source, row.importing, modules), _part(imp.target, row.imported, modules)
+            if source is None or target is None or source == target:
+                continue
+            if not any(_within(imp.target, _dotted(path)) for path in row.only):
+                problems.append(f"{imp.where()}: {row.importing} imports {row.imported} only through "
+                                f"{', '.join(row.only)}")
+    return problems
+
+
+def shared_module_violations(found: Iterable[Import], modules: Dict[str, pathlib.Path],
+                             rows: Sequence[SharedModule]) -> List[str]:
+    """Shared modules that one of their named importers does not import (at any level), and names that are no
+    module or room of the tree."""
+    found = list(found)
+    problems = []
+    for row in rows:
+        shared = _dotted(row.module)
+        for place in (row.module,) + row.importers:
+            if _dotted(place) not in modules:
+                problems.append(f"the shared-modules table names {place}, which is not a module of the tree")
+        for importer in row.importers:
+            if not any(_part(imp.source, importer, modules) and _within(imp.target, shared) for imp in found):
+                problems.append(f"the shared-modules table says {importer} imports {row.module}; it does not")
     return problems
 
 

@@ -17,14 +17,18 @@ from tests.architecture_rules import (
     light_import_violations,
     mirror_violations,
     missing_mirror_violations,
+    narrow_import_violations,
     read_layout,
     read_light_modules,
+    read_narrow_imports,
     read_room_rules,
+    read_shared_modules,
     read_test_folders,
     room_of,
     room_violations,
     rooms_of_tree,
     scan,
+    shared_module_violations,
     upward_allowances,
 )
 
@@ -102,6 +106,22 @@ def test_light_modules_load_neither_torch_nor_mmengine(tree, doc_text):
     # The run-time twin of this check is tests/test_package.py::test_import_is_cheap_and_works_without_mmengine.
     modules, found = tree
     problems = light_import_violations(found, modules, read_light_modules(doc_text))
+    assert not problems, "\n".join(problems)
+
+
+def test_narrow_imports_go_only_through_their_modules(tree, doc_text):
+    modules, found = tree
+    rows = read_narrow_imports(doc_text)
+    assert {(row.importing, row.imported) for row in rows} >= {("evaluation/", "datasets/"), ("models/*/", "models/*/")}
+    problems = narrow_import_violations(found, modules, rows)
+    assert not problems, "\n".join(problems)
+
+
+def test_shared_modules_are_imported_where_the_doc_says(tree, doc_text):
+    modules, found = tree
+    rows = read_shared_modules(doc_text)
+    assert any(row.module == "datasets/kitti_io.py" for row in rows)
+    problems = shared_module_violations(found, modules, rows)
     assert not problems, "\n".join(problems)
 
 
@@ -214,6 +234,47 @@ def test_a_light_module_that_loads_torch_is_reported(fake_tree):
     assert light_import_violations(found, modules, read_light_modules(FAKE_DOC)) == [
         "import rgd3d_plugin must not load mmengine/torch: rgd3d_plugin/__init__.py:1 (module-level) imports "
         "rgd3d_plugin.runtime.hooks -> rgd3d_plugin/runtime/hooks.py:2 (module-level) imports torch.nn"]
+
+
+def test_an_import_around_a_narrow_passage_is_reported(fake_tree):
+    # models/heads/ may take from the other subpackages of models/ only what models/layers/ holds (models/net.py,
+    # a module beside them, is outside the rule); deploy/ only ops/kernels.py of ops/ (its __init__ imports `splat`
+    # from the package ops instead).
+    for name, text in {"rgd3d_plugin/models/layers/__init__.py": "",
+                       "rgd3d_plugin/models/backbones/__init__.py": "",
+                       "rgd3d_plugin/models/heads/__init__.py": ("from rgd3d_plugin.models.layers import conv\n"
+                                                                 "from rgd3d_plugin.models.backbones import second\n"
+                                                                 "from rgd3d_plugin.models import net\n"
+                                                                 "from . import inner\n"),
+                       "rgd3d_plugin/models/heads/inner.py": ""}.items():
+        (fake_tree / name).parent.mkdir(parents=True, exist_ok=True)
+        (fake_tree / name).write_text(text)
+    doc = ("<!-- narrow-imports -->\n| importing | imported | only through |\n| --- | --- | --- |\n"
+           "| `models/*/` | `models/*/` | `models/layers/` (what the parts share) |\n"
+           "| `deploy/` | `ops/` | `ops/kernels.py` |\n| `ops/` | `runtime/` | `runtime/gone.py` |\n")
+    modules, found = scan(fake_tree)
+    assert narrow_import_violations(found, modules, read_narrow_imports(doc)) == [
+        "the narrow-imports table names runtime/gone.py, which is not a module of the tree",
+        "rgd3d_plugin/deploy/__init__.py:1 (module-level) imports rgd3d_plugin.ops: deploy/ imports ops/ only "
+        "through ops/kernels.py",
+        "rgd3d_plugin/models/heads/__init__.py:2 (module-level) imports rgd3d_plugin.models.backbones: models/*/ "
+        "imports models/*/ only through models/layers/",
+    ]
+
+
+def test_a_shared_module_that_an_importer_does_not_import_is_reported(fake_tree):
+    doc = ("<!-- shared-modules -->\n| module | imported by |\n| --- | --- |\n"
+           "| `ops/kernels.py` | `ops/` (its package), `models/net.py`, `deploy/` |\n"
+           "| `runtime/hooks.py` | `__init__.py`, `ops/gone.py` |\n")
+    modules, found = scan(fake_tree)
+    # ops/__init__ imports .kernels, deploy/ reaches only the package ops (`from rgd3d_plugin.ops import splat`),
+    # models/net.py imports ops._private; the package's __init__.py imports runtime.hooks.
+    assert shared_module_violations(found, modules, read_shared_modules(doc)) == [
+        "the shared-modules table says deploy/ imports ops/kernels.py; it does not",
+        "the shared-modules table says models/net.py imports ops/kernels.py; it does not",
+        "the shared-modules table names ops/gone.py, which is not a module of the tree",
+        "the shared-modules table says ops/gone.py imports runtime/hooks.py; it does not",
+    ]
 
 
 def test_scripts_imported_by_bare_name_belong_to_their_room(fake_tree):

@@ -158,5 +158,6 @@ def test_support_check_and_fallback(monkeypatch):
 
 
 def test_a_module_without_the_detector_parts_is_refused():
-    with pytest.raises(ValueError, match=r"Linear has no pts_backbone and pts_bbox_head: bf16 needs a detector"):
+    with pytest.raises(ValueError, match=r"Linear has no dense_network\(\): bf16 needs a detector that exposes its "
+                                         r"convolutional part"):
         to_bf16_convolutions(torch.nn.Linear(2, 2))

@@ -2,8 +2,9 @@
 
     python tools/benchmark.py CONFIG [CHECKPOINT] [--samples 100] [--warmup 5] [--device cpu|cuda]
                               [--compare CONFIG2 [--compare-checkpoint CKPT2]] [--compile] [--json]
-                              [--precision fp32|bf16] [--exported PACKAGE.pt2] [--conv-profile]
-                              [--cfg-options k=v ...] [--allow-unsafe-checkpoints]
+                              [--precision fp32|bf16] [--exported PACKAGE.pt2|DIR] [--compare-exported PACKAGE.pt2]
+                              [--conv-profile]
+                              [--cfg-options k=v ...] [--allow-unsafe-checkpoints] [--allow-partial-checkpoint]
 
 Times `model.test_step(frame)` (host-to-device copy, voxelisation for pillar models, encoder, splat or
 scatter, backbone, neck, head, decoding and circle NMS) between device synchronisations, after warm-up,
@@ -15,13 +16,17 @@ models frame by frame so both meet the same machine load (fps_ratio = fps of CON
 the same run. `--exported PACKAGE` (tools/export.py) times, interleaved on the same frames, eager fp32, eager
 at --precision, the package (on the frames' raw point files: it runs the test pipeline itself) and, with
 --compile, torch.compile of the package's function (raw points -> boxes, at --precision): `modes` in the
-output, with each mode's speed-up over eager fp32. `--conv-profile` adds to every mode the convolutions'
-FLOPs per frame, the time spent inside them and the rate they run at (over --stage-samples frames; this
-machine's convolution throughput bounds every mode of a convolution-bound model). `--json` prints one JSON
-object as the last line.
+output, with each mode's speed-up over eager fp32. With an OpenVINO folder as --exported, its whole frame is
+timed (on the raw points) and so is its dense part alone (DIR/dense.xml on the eager BEV maps: what the
+convolutions cost in that runtime), with `--compare-exported` a `.pt2` package beside it. `--conv-profile`
+adds to every mode the convolutions' FLOPs per frame, the time spent inside them and the rate they run at
+(over --stage-samples frames; this machine's convolution throughput bounds every mode of a convolution-bound
+model; OpenVINO modes from its per-layer performance counters). `--json` prints one JSON object as the last
+line.
 """
 import argparse
 import json
+import os
 import time
 
 import torch
@@ -32,15 +37,23 @@ from rgd3d_plugin.apis import init_detector
 from rgd3d_plugin.apis.model_building import build_test_dataset
 from rgd3d_plugin.apis.pipeline import FramePipeline
 from rgd3d_plugin.cli.errors import run_tool
-from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
+from rgd3d_plugin.cli.tool_args import (
+    add_partial_checkpoint_argument,
+    add_unsafe_checkpoint_argument,
+    apply_unsafe_checkpoint_argument,
+)
 from rgd3d_plugin.datasets.kitti_io import read_points
-from rgd3d_plugin.deploy import load
+from rgd3d_plugin.deploy import OpenVINODetector, load
 from rgd3d_plugin.deploy.graph import DetectorGraph
+from rgd3d_plugin.deploy.openvino.manifest import DENSE_MODEL, is_exported_folder
 from rgd3d_plugin.deploy.preprocess import PointPreprocess
 from rgd3d_plugin.precision import PRECISIONS, model_precision
 from rgd3d_plugin.profiling.conv_profile import convolution_rates
 from rgd3d_plugin.profiling.timing import STAGES, StageTimer, synchronize, time_calls, time_interleaved
+from rgd3d_plugin.runtime.checkpoint_fit import check_checkpoint_fits
 from rgd3d_plugin.runtime.threads import apply_thread_policy
+
+OPENVINO_CONV_LAYERS = ("Convolution", "Deconvolution", "GroupConvolution")
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -57,12 +70,16 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--json", action="store_true", help="print a JSON object as the last line")
     parser.add_argument("--precision", choices=PRECISIONS, default="fp32",
                         help="bf16: the convolutions in bf16 (fp32 where the device lacks it); fp32 timed too")
-    parser.add_argument("--exported", metavar="PACKAGE", help="a package of tools/export.py, timed in the same run")
+    parser.add_argument("--exported", metavar="PACKAGE",
+                        help="a .pt2 package or OpenVINO folder of tools/export.py, timed in the same run")
+    parser.add_argument("--compare-exported", metavar="PACKAGE.pt2",
+                        help="a second export (e.g. the bf16 .pt2 package beside an OpenVINO folder), timed too")
     parser.add_argument("--conv-profile", action="store_true",
                         help="also profile each mode's convolutions (FLOPs per frame, time in them, GFLOP/s)")
     parser.add_argument("--cfg-options", nargs="+", action=DictAction, default={},
                         help="override entries of both configs, e.g. test_dataloader.dataset.data_root=DIR")
     add_unsafe_checkpoint_argument(parser)
+    add_partial_checkpoint_argument(parser)
     args = parser.parse_args(argv)
     apply_unsafe_checkpoint_argument(args)
     for name in ("samples", "warmup", "stage_samples"):
@@ -72,10 +89,12 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def load_model_and_frames(config: str, checkpoint, cfg_options: dict, device: torch.device, count: int,
-                          precision: str = "fp32"):
+                          precision: str = "fp32", allow_partial: bool = False):
     """The model in eval mode on `device` (at `precision`), and up to `count` test frames as batch-1 collated
-    batches, with the dataset."""
+    batches, with the dataset. A checkpoint must fill the model exactly, unless `allow_partial`."""
     model = init_detector(config, checkpoint, device, cfg_options, precision)
+    if checkpoint:
+        check_checkpoint_fits(model, checkpoint, allow_partial)
     dataset = build_test_dataset(model.cfg)
     return model, [pseudo_collate([dataset[i]]) for i in range(min(count, len(dataset)))], dataset
 
@@ -84,8 +103,8 @@ def load_model_and_frames(config: str, checkpoint, cfg_options: dict, device: to
 def benchmark(runs, args: argparse.Namespace) -> list:
     """Times each (config, checkpoint) of `runs`, frame by frame in turn (a fair ratio on a busy machine)."""
     device = torch.device(args.device)
-    loaded = [load_model_and_frames(config, ckpt, args.cfg_options, device, args.samples, args.precision)
-              for config, ckpt in runs]
+    loaded = [load_model_and_frames(config, ckpt, args.cfg_options, device, args.samples, args.precision,
+                                    args.allow_partial_checkpoint) for config, ckpt in runs]
     timed = [[frames[i % len(frames)] for i in range(args.samples)] for _, frames, _ in loaded]
     all_times = time_interleaved([model.test_step for model, _, _ in loaded], timed, device, args.warmup)
     results = []
@@ -125,21 +144,21 @@ def deployment_modes(args: argparse.Namespace, model, frames: list, dataset, dev
     if model_precision(model) != "fp32":
         calls[f"eager {model_precision(model)}"] = (model.test_step, frames)
     first_call_s = None
-    if args.exported:
-        runner = load(args.exported, device)
+    if args.exported and args.compile and not is_exported_folder(args.exported):
         transforms = FramePipeline(model.cfg, note_no_calib=False).transforms
         preprocess = PointPreprocess.from_transforms(transforms).to(device)
         raw = [raw_points(dataset, i, preprocess.load_dim).to(device) for i in range(len(frames))]
-        if args.compile:
-            # radius_neighbors' pair count is data-dependent: trace through it instead of breaking the graph.
-            torch._dynamo.config.capture_dynamic_output_shape_ops = True
-            compiled = torch.compile(torch.nn.Sequential(preprocess, DetectorGraph(model)).eval(), dynamic=True)
-            start = time.perf_counter()
-            compiled(raw[0])
-            synchronize(device)
-            first_call_s = time.perf_counter() - start
-            calls[f"torch.compile {model_precision(model)}"] = (compiled, raw)
-        calls[f"exported {runner.precision}"] = (runner, raw)
+        # radius_neighbors' pair count is data-dependent: trace through it instead of breaking the graph.
+        torch._dynamo.config.capture_dynamic_output_shape_ops = True
+        compiled = torch.compile(torch.nn.Sequential(preprocess, DetectorGraph(model)).eval(), dynamic=True)
+        start = time.perf_counter()
+        compiled(raw[0])
+        synchronize(device)
+        first_call_s = time.perf_counter() - start
+        calls[f"torch.compile {model_precision(model)}"] = (compiled, raw)
+    for path in (args.exported, args.compare_exported):
+        if path:
+            calls.update(exported_calls(path, model, frames, dataset, device))
     timed = [[xs[i % len(xs)] for i in range(args.samples)] for _, xs in calls.values()]
     times = time_interleaved([fn for fn, _ in calls.values()], timed, device, args.warmup)
     ms = {name: 1e3 * sum(t) / len(t) for name, t in zip(calls, times)}
@@ -151,11 +170,62 @@ def deployment_modes(args: argparse.Namespace, model, frames: list, dataset, dev
             modes[name]["speedup_vs_eager_same_precision"] = ms[same] / v
     if first_call_s is not None:
         modes[f"torch.compile {model_precision(model)}"]["first_call_s"] = first_call_s
+    if args.exported and is_exported_folder(args.exported):
+        whole = next(name for name in ms if name.startswith("openvino") and not name.endswith("alone"))
+        modes[whole]["vs_dense_part_alone"] = ms[whole] / ms[f"{whole} dense part alone"]
     if args.conv_profile:
-        profiled = {name: (fn, xs[: args.stage_samples]) for name, (fn, xs) in calls.items()}
-        for name, rates in convolution_rates(profiled, (reference.test_step, frames[0])).items():
-            modes[name].update(rates)
+        profiled = {name: (fn, xs[: args.stage_samples]) for name, (fn, xs) in calls.items()
+                    if not name.startswith("openvino")}
+        rates = convolution_rates(profiled, (reference.test_step, frames[0]))
+        for name, entry in rates.items():
+            modes[name].update(entry)
+        gflop = rates["eager fp32"]["conv_gflop"]
+        for name, (fn, xs) in calls.items():
+            if name.startswith("openvino"):
+                modes[name].update(openvino_conv_profile(fn, xs[: args.stage_samples], gflop))
     return modes
+
+
+def exported_calls(path: str, model, frames: list, dataset, device: torch.device) -> dict:
+    """{mode: (fn, inputs)} of an export on the test frames' raw points: a `.pt2` package ('exported <precision>'),
+    or an OpenVINO folder ('openvino <precision>', and its dense part alone on the eager BEV maps)."""
+    if not is_exported_folder(path):
+        runner = load(path, device)
+        return {f"exported {runner.precision}": (runner, [raw_points(dataset, i, runner.point_dim).to(device)
+                                                         for i in range(len(frames))])}
+    runner = load(path)
+    name = f"openvino {runner.precision}"
+    calls = {name: (runner, [raw_points(dataset, i, runner.point_dim).numpy() for i in range(len(frames))])}
+    maps = [model.bev_map(model.data_preprocessor(frame, False)["inputs"]).float().numpy() for frame in frames]
+    calls[f"{name} dense part alone"] = (dense_part(path, runner), maps)
+    return calls
+
+
+def dense_part(folder: str, runner):
+    """The folder's dense network alone (dense.xml, quantized as the whole model's), compiled as the runner's."""
+    import openvino as ov
+
+    request = ov.Core().compile_model(os.path.join(folder, DENSE_MODEL), "CPU",
+                                      {"INFERENCE_PRECISION_HINT": runner.inference_precision,
+                                       "PERFORMANCE_HINT": "LATENCY"}).create_infer_request()
+    return lambda bev: request.infer([bev])
+
+
+def openvino_conv_profile(runner, inputs: list, gflop: float) -> dict:
+    """conv_ms, conv_share, conv_gflop and conv_gflops_per_s of an OpenVINO mode, from its performance counters
+    (a second load of the same folder with them on)."""
+    if not hasattr(runner, "manifest"):  # the dense part alone: its counters are the whole model's convolutions
+        return {}
+    profiled = OpenVINODetector(runner.folder, profile=True)
+    conv_ms = total_ms = 0.0
+    for x in inputs:
+        start = time.perf_counter()
+        profiled(x)
+        total_ms += 1e3 * (time.perf_counter() - start)
+        conv_ms += sum(ms for _, kind, _, ms in profiled.layer_times() if kind in OPENVINO_CONV_LAYERS)
+    conv_ms, total_ms = conv_ms / len(inputs), total_ms / len(inputs)
+    return dict(conv_ms=conv_ms, conv_share=conv_ms / total_ms, conv_gflop=gflop,
+                conv_gflops_per_s=gflop / (conv_ms / 1e3))
 
 
 def compile_gain(model, frames, device: torch.device, warmup: int) -> dict:

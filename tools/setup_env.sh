@@ -8,7 +8,9 @@ PYTHON="${PYTHON:-python3}"
 # Pinned: an unpinned torch pulls a multi-GB CUDA build; setuptools >= 81 lacks pkg_resources (mmengine needs it).
 TORCH_SPEC="${RGD3D_TORCH_SPEC:-torch==2.13.0}"
 REQS=("$TORCH_SPEC" "numpy" "scipy" "pyyaml" "mmengine==0.10.7" "setuptools>=77.0.3,<81" "wheel" "ninja"
-      "pytest" "pytest-xdist" "hypothesis" "matplotlib" "ruff==0.17.5")
+      "pytest" "pytest-xdist" "hypothesis" "matplotlib" "ruff==0.17.5"
+      # The `openvino` extra (pyproject.toml), so that the OpenVINO export is built and tested too.
+      "openvino==2026.5.1" "nncf==3.4.0")
 STAMP="$VENV/.rgd3d_deps"
 WANT="$(printf '%s\n' "${REQS[@]}")"
 
@@ -35,3 +37,5 @@ fi
 echo "[setup] building the op library"
 python setup.py -q build_ext --inplace > "$REPO_ROOT/.build.log" 2>&1 || { cat "$REPO_ROOT/.build.log"; exit 1; }
 python -c "import rgd3d_plugin.ops as o; print('[setup] compiled backends:', o.build_info())"
+echo "[setup] building the OpenVINO extension ops"
+bash tools/build_openvino_ops.sh > "$REPO_ROOT/.build_openvino.log" 2>&1 || { cat "$REPO_ROOT/.build_openvino.log"; exit 1; }

@@ -18,7 +18,7 @@ PIP=(python -m pip install -q --disable-pip-version-check)
 # `package::` config lookups need pkg_resources. Everything else is what mmdet 3.3 and mmdet3d 1.4 import
 # at module level (mmdet3d's own requirement pins would pull mmdet < 3.3 and open3d, hence --no-deps below).
 BASE=("torch==2.13.0" "mmengine==0.10.7" "numpy<2" "setuptools>=77.0.3,<81" "wheel" "ninja"
-      "pytest" "hypothesis" "pyyaml")
+      "pytest" "pytest-xdist" "hypothesis" "pyyaml")
 MODULE_LEVEL=("pycocotools" "scipy" "shapely" "six" "terminaltables" "tqdm" "networkx" "numba" "plyfile"
               "scikit-image" "trimesh" "matplotlib" "nuscenes-devkit" "lyft-dataset-sdk")
 OPENMMLAB=("mmdet==3.3.0" "mmdet3d==1.4.0")

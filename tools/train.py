@@ -4,9 +4,11 @@
                           [--launcher none|pytorch|slurm] [--seed S] [--deterministic]
                           [--allow-unsafe-checkpoints]
 
-`--resume` alone continues from the newest complete checkpoint in the work dir; `--resume CKPT` from that
-file. Distributed: tools/dist_train.sh (torchrun) or tools/slurm_train.sh. The OpenMP thread policy of
-rgd3d_plugin.runtime.threads applies (docs/benchmarks.md).
+`--resume` (or `--resume auto`) continues from the newest complete checkpoint in the work dir; `--resume CKPT`
+from that file. A run holds its work dir while it lives: a second run on the same dir ends at once with one
+line naming the run that holds it; a full disk ends the run with one line naming the last complete checkpoint
+(docs/reliability.md). Distributed: tools/dist_train.sh (torchrun) or tools/slurm_train.sh. The OpenMP thread
+policy of rgd3d_plugin.runtime.threads applies (docs/benchmarks.md).
 """
 import argparse
 import os.path as osp
@@ -15,8 +17,16 @@ import torch
 from mmengine.config import Config
 
 from rgd3d_plugin.cli.errors import run_tool
-from rgd3d_plugin.cli.tool_args import add_run_arguments, build_runner, load_run_config, parse_run_arguments
+from rgd3d_plugin.cli.tool_args import (
+    add_run_arguments,
+    build_runner,
+    hold_run_work_dir,
+    load_run_config,
+    parse_run_arguments,
+)
+from rgd3d_plugin.engine.runner.checkpoint_files import find_resumable_checkpoint
 from rgd3d_plugin.engine.runner.cpu_distributed import shutdown_process_group
+from rgd3d_plugin.runtime.output_record import declare_outputs
 from rgd3d_plugin.runtime.threads import apply_thread_policy
 
 
@@ -58,9 +68,19 @@ def build_config(args: argparse.Namespace) -> Config:
     return cfg
 
 
+def last_complete_checkpoint(work_dir: str):
+    """What `--resume auto` would continue from, as a sentence (None when the work dir holds no checkpoint)."""
+    found = find_resumable_checkpoint(work_dir)
+    return f"the last complete checkpoint is {found}" if found else None
+
+
 def main(argv=None) -> None:
-    build_runner(build_config(parse_args(argv))).train()
-    shutdown_process_group()  # every rank done, then an orderly teardown (no abort at exit)
+    cfg = build_config(parse_args(argv))
+    declare_outputs(cfg.work_dir, "rerun the same command with --resume auto",
+                    saved_last=lambda: last_complete_checkpoint(cfg.work_dir))
+    with hold_run_work_dir(cfg):
+        build_runner(cfg).train()
+        shutdown_process_group()  # every rank done, then an orderly teardown (no abort at exit)
 
 
 if __name__ == "__main__":

@@ -3,11 +3,13 @@
     python tools/visualize.py CONFIG CHECKPOINT --out-dir DIR [--frames ID ...] [--max-frames 3]
                               [--score-thr 0.3] [--image-dir DIR] [--pillar-config CFG [--pillar-checkpoint CKPT]]
                               [--cfg-options k=v ...] [--device cpu|cuda] [--allow-unsafe-checkpoints]
+                              [--allow-partial-checkpoint]
 
 Writes, per frame: DIR/<id>_bev.png (points, ground truth in green, predictions in red, the ego position:
 the paper's Fig. 4); with --image-dir, DIR/<id>_camera.png (the boxes projected on <image-dir>/<id>.jpg or
 .png); with --pillar-config, DIR/<id>_features.png (the BEV map of the pillar encoder beside the splatted
-PGE map for the same frame: the paper's Fig. 5).
+PGE map for the same frame: the paper's Fig. 5). A checkpoint whose weights do not fill its model exactly is
+an error before any picture is drawn (`--allow-partial-checkpoint` accepts it, with a warning).
 """
 import argparse
 import os
@@ -19,8 +21,14 @@ from mmengine.dataset import pseudo_collate
 
 from rgd3d_plugin.apis.model_building import build_detector, build_test_dataset, load_config
 from rgd3d_plugin.cli.errors import run_tool
-from rgd3d_plugin.cli.tool_args import add_unsafe_checkpoint_argument, apply_unsafe_checkpoint_argument
+from rgd3d_plugin.cli.tool_args import (
+    add_partial_checkpoint_argument,
+    add_unsafe_checkpoint_argument,
+    apply_unsafe_checkpoint_argument,
+)
 from rgd3d_plugin.engine.hooks.prediction_picture_hook import gt_boxes_of
+from rgd3d_plugin.runtime.checkpoint_fit import check_checkpoint_fits
+from rgd3d_plugin.runtime.output_record import declare_outputs
 from rgd3d_plugin.runtime.threads import apply_thread_policy
 from rgd3d_plugin.visualization import save_bev, save_camera_boxes, save_feature_maps
 
@@ -40,6 +48,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help="override entries of both configs, e.g. test_dataloader.dataset.data_root=DIR")
     parser.add_argument("--device", default="cpu")
     add_unsafe_checkpoint_argument(parser)
+    add_partial_checkpoint_argument(parser)
     args = parser.parse_args(argv)
     apply_unsafe_checkpoint_argument(args)
     return args
@@ -84,12 +93,16 @@ def main(argv=None) -> list:
     device = torch.device(args.device)
     cfg = load_config(args.config, args.cfg_options)
     model = build_detector(cfg, args.checkpoint, device)
+    check_checkpoint_fits(model, args.checkpoint, args.allow_partial_checkpoint)
     dataset = build_test_dataset(cfg)
     catcher = BEVMapCatcher(model)
     pillar = None
     if args.pillar_config:
         pillar = build_detector(load_config(args.pillar_config, args.cfg_options), args.pillar_checkpoint, device)
+        if args.pillar_checkpoint:
+            check_checkpoint_fits(pillar, args.pillar_checkpoint, args.allow_partial_checkpoint)
         pillar_catcher = BEVMapCatcher(pillar)
+    declare_outputs(args.out_dir)
     os.makedirs(args.out_dir, exist_ok=True)
     pc_range = cfg.get("point_cloud_range")
     written = []

@@ -1,9 +1,13 @@
-// Schemas of the BEV Gaussian splat rasteriser and the argument checks its kernels share. Kernels:
-// cpu/bev_gaussian_splat_kernel.cpp, cuda/bev_gaussian_splat_cuda.cpp (binding of cuda/bev_gaussian_splat_kernel.cu);
-// fake kernels and autograd: rgd3d_plugin/ops/bev_gaussian_splat.py.
+// Schemas of the BEV Gaussian splat rasteriser and the argument checks its kernels share (the grid's through the
+// torch-free core, cpu/core/bev_gaussian_splat_core.h). Kernels: cpu/bev_gaussian_splat_kernel.cpp,
+// cuda/bev_gaussian_splat_cuda.cpp (binding of cuda/bev_gaussian_splat_kernel.cu); fake kernels and autograd:
+// rgd3d_plugin/ops/bev_gaussian_splat.py.
 #include "ops/bev_gaussian_splat.h"
 
 #include <torch/library.h>
+
+#include "ops/cpu/core/bev_gaussian_splat_core.h"
+#include "ops/torch_core_bridge.h"
 
 namespace rgd3d_plugin {
 
@@ -41,9 +45,7 @@ void check_splat_args(const at::Tensor& means2d, const at::Tensor& cov2d, const 
   }
   TORCH_CHECK_TYPE(batch_idx.scalar_type() == at::kLong, "bev_gaussian_splat: batch_idx must be int64, got ",
                    batch_idx.scalar_type());
-  TORCH_CHECK_VALUE(batch_size >= 1, "bev_gaussian_splat: batch_size must be >= 1, got ", batch_size);
-  TORCH_CHECK_VALUE(height >= 1 && width >= 1, "bev_gaussian_splat: height and width must be >= 1, got ", height,
-                    "x", width);
+  call_core([&] { core::check_splat_grid(batch_size, height, width); });
 }
 
 void check_splat_bwd_args(const at::Tensor& grad_out, const at::Tensor& features, const at::Tensor& final_t,

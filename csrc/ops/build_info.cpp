@@ -9,7 +9,8 @@
 #include <cuda.h>  // CUDA_VERSION
 #endif
 
-#include "ops/cpu/cpu_capability.h"
+#include "ops/cpu/core/cpu_capability.h"
+#include "ops/torch_core_bridge.h"
 
 namespace rgd3d_plugin {
 namespace {
@@ -24,7 +25,9 @@ std::string build_info() {
   return info;
 }
 
-std::string current_cpu_capability() { return cpu_capability_name(cpu_capability()); }
+std::string current_cpu_capability() {
+  return call_core([] { return std::string(cpu_capability_name(cpu_capability())); });
+}
 
 }  // namespace
 

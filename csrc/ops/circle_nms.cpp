@@ -1,8 +1,12 @@
-// Schema of `circle_nms` and the input checks its kernels share. Kernels: cpu/circle_nms_kernel.cpp,
-// cuda/circle_nms_cuda.cpp (binding of cuda/circle_nms_kernel.cu); fake kernel: rgd3d_plugin/ops/circle_nms.py.
+// Schema of `circle_nms` and the input checks its kernels share (post_max_size's through the torch-free core,
+// cpu/core/circle_nms_core.h). Kernels: cpu/circle_nms_kernel.cpp, cuda/circle_nms_cuda.cpp (binding of
+// cuda/circle_nms_kernel.cu); fake kernel: rgd3d_plugin/ops/circle_nms.py.
 #include "ops/circle_nms.h"
 
 #include <torch/library.h>
+
+#include "ops/cpu/core/circle_nms_core.h"
+#include "ops/torch_core_bridge.h"
 
 namespace rgd3d_plugin {
 namespace nms {
@@ -18,7 +22,7 @@ void check_inputs(const at::Tensor& centers, const at::Tensor& valid, int64_t po
   TORCH_CHECK_TYPE(valid.scalar_type() == at::kBool, "circle_nms: valid must be bool, got ", valid.scalar_type());
   TORCH_CHECK_VALUE(valid.device() == centers.device(), "circle_nms: valid is on ", valid.device(),
                     " but centers is on ", centers.device());
-  TORCH_CHECK_VALUE(post_max_size >= 0, "circle_nms: post_max_size must be >= 0, got ", post_max_size);
+  call_core([&] { core::check_circle_nms_args(post_max_size); });
 }
 
 }  // namespace nms

@@ -1,16 +1,18 @@
-// Schema of `radius_neighbors` and the host-side set-up its kernels share. Kernels:
-// cpu/radius_neighbors_kernel.cpp, cuda/radius_neighbors_cuda.cpp (binding of cuda/radius_neighbors_kernel.cu);
-// fake kernel: rgd3d_plugin/ops/radius_neighbors.py.
+// Schema of `radius_neighbors`, the input checks its kernels share, and the CUDA binding's set-up on the device
+// (radius_neighbors.h). Kernels: cpu/radius_neighbors_kernel.cpp (the torch adapter of the torch-free core),
+// cuda/radius_neighbors_cuda.cpp (binding of cuda/radius_neighbors_kernel.cu); fake kernel:
+// rgd3d_plugin/ops/radius_neighbors.py.
 #include "ops/radius_neighbors.h"
 
 #include <torch/library.h>
 
-#include <cmath>
+#include "ops/cpu/core/radius_neighbors_core.h"
+#include "ops/torch_core_bridge.h"
 
 namespace rgd3d_plugin {
 namespace radius {
 
-Prepared prepare(const at::Tensor& xyz, const at::Tensor& batch_idx, double radius) {
+void check_inputs(const at::Tensor& xyz, const at::Tensor& batch_idx) {
   TORCH_CHECK_VALUE(xyz.dim() == 2 && xyz.size(1) == 3, "radius_neighbors: xyz must have shape [N, 3], got ",
                     xyz.sizes());
   TORCH_CHECK_TYPE(xyz.scalar_type() == at::kFloat || xyz.scalar_type() == at::kDouble,
@@ -22,8 +24,11 @@ Prepared prepare(const at::Tensor& xyz, const at::Tensor& batch_idx, double radi
                    batch_idx.scalar_type());
   TORCH_CHECK_VALUE(batch_idx.device() == xyz.device(), "radius_neighbors: batch_idx is on ", batch_idx.device(),
                     " but xyz is on ", xyz.device());
-  TORCH_CHECK_VALUE(std::isfinite(radius) && radius > 0, "radius_neighbors: radius must be finite and > 0, got ",
-                    radius);
+}
+
+Prepared prepare(const at::Tensor& xyz, const at::Tensor& batch_idx, double radius) {
+  check_inputs(xyz, batch_idx);
+  call_core([&] { core::check_radius(radius); });
   Prepared prep;
   prep.n = xyz.size(0);
   prep.xyz = xyz.contiguous();
@@ -39,18 +44,11 @@ Prepared prepare(const at::Tensor& xyz, const at::Tensor& batch_idx, double radi
                                     xyz64.isfinite().all().to(at::kDouble).view(1)})
                                .cpu();
   const double* s = stats.data_ptr<double>();
-  TORCH_CHECK_VALUE(s[8] == 1.0, "radius_neighbors: xyz contains NaN or Inf");
-  TORCH_CHECK_VALUE(s[6] >= 0, "radius_neighbors: batch_idx must be >= 0, got ", static_cast<int64_t>(s[6]));
-  const double cell = radius * kCellSlack;
-  int64_t dims[3];
-  double total = s[7] + 1;
-  for (int a = 0; a < 3; ++a) {
-    dims[a] = static_cast<int64_t>(std::floor((s[3 + a] - s[a]) / cell)) + 1;
-    total *= static_cast<double>(dims[a]);
-  }
-  TORCH_CHECK_VALUE(total < 4.0e18, "radius_neighbors: radius ", radius,
-                    " is too small for the extent of xyz (the cell keys would overflow int64)");
-  prep.grid = Grid{dims[0], dims[1], dims[2], radius * radius};
+  prep.grid = call_core([&] {
+    return core::make_grid(s, s + 3, static_cast<int64_t>(s[6]), static_cast<int64_t>(s[7]), s[8] == 1.0, radius);
+  });
+  const double cell = radius * core::kCellSlack;
+  const int64_t dims[3] = {prep.grid.nx, prep.grid.ny, prep.grid.nz};
 
   const at::Tensor cells = at::floor((xyz64 - lo) / cell).to(at::kLong);  // [N, 3] (x, y, z)
   prep.keys = ((batch * dims[2] + cells.select(1, 2)) * dims[1] + cells.select(1, 1)) * dims[0] +

@@ -1,6 +1,7 @@
-// Host-side set-up of `radius_neighbors`, shared by the CPU kernel and the CUDA binding (ATen, host only): input
-// checks, the cell grid (one small device-to-host copy), the cell key of every point and the (key, index) sort.
-// Defined in radius_neighbors.cpp.
+// Host-side set-up of `radius_neighbors` (ATen, host only): the input checks both backends share, and the CUDA
+// binding's set-up on the device: the cell grid (one small device-to-host copy, then the torch-free core's
+// make_grid), the cell key of every point and the (key, index) sort. The CPU backend does the same set-up in the
+// torch-free core (cpu/core/radius_neighbors_core.h). Defined in radius_neighbors.cpp.
 #pragma once
 
 #include <ATen/ATen.h>
@@ -10,9 +11,9 @@
 namespace rgd3d_plugin {
 namespace radius {
 
-// Cells are a hair larger than the radius so that rounding in floor((x - min) / cell) can never put two
-// points closer than the radius more than one cell apart.
-constexpr double kCellSlack = 1.0 + 1e-7;
+// Checks xyz [N, 3] float32/float64 and batch_idx [N] int64 on the same device (TORCH_CHECK_VALUE /
+// TORCH_CHECK_TYPE, naming the argument).
+void check_inputs(const at::Tensor& xyz, const at::Tensor& batch_idx);
 
 struct Prepared {
   at::Tensor xyz;          // [N, 3] contiguous, input dtype
@@ -23,7 +24,7 @@ struct Prepared {
   int64_t n;
 };
 
-// Checks the inputs (TORCH_CHECK_VALUE / TORCH_CHECK_TYPE, naming the argument), then builds the grid and the
+// Checks the inputs and the radius (ValueError / TypeError, naming the argument), then builds the grid and the
 // sorted cell keys on the inputs' device.
 Prepared prepare(const at::Tensor& xyz, const at::Tensor& batch_idx, double radius);
 

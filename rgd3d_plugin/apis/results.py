@@ -45,13 +45,20 @@ def select(pred, score_thr: float):
 def frame_record(pred, class_names: Sequence[str], score_thr: float, config: Optional[str],
                  checkpoint: Optional[str], precision: str) -> Dict:
     """The JSON-ready dict of one frame (mmdet3d's `bboxes_3d`, `scores_3d`, `labels_3d` keys)."""
-    boxes, scores, labels = select(pred, score_thr)
     meta = pred.metainfo
-    return dict(frame=str(meta.get("sample_idx")), source=str(meta.get("lidar_path")), config=config,
-                checkpoint=checkpoint, precision=precision, score_thr=score_thr, box_format=BOX_FORMAT,
-                class_names=list(class_names), bboxes_3d=boxes.astype(np.float64).tolist(),
-                scores_3d=scores.astype(np.float64).tolist(), labels_3d=labels.astype(np.int64).tolist(),
-                label_names=[class_names[int(i)] for i in labels])
+    return arrays_record(str(meta.get("sample_idx")), str(meta.get("lidar_path")), *select(pred, score_thr),
+                         class_names, score_thr, config, checkpoint, precision)
+
+
+def arrays_record(frame: str, source: str, boxes: np.ndarray, scores: np.ndarray, labels: np.ndarray,
+                  class_names: Sequence[str], score_thr: float, config: Optional[str], checkpoint: Optional[str],
+                  precision: str) -> Dict:
+    """`frame_record` of predictions given as arrays (boxes [K, 7], scores [K], labels [K], already selected)."""
+    boxes, scores, labels = (np.asarray(a) for a in (boxes, scores, labels))
+    return dict(frame=frame, source=source, config=config, checkpoint=checkpoint, precision=precision,
+                score_thr=score_thr, box_format=BOX_FORMAT, class_names=list(class_names),
+                bboxes_3d=boxes.astype(np.float64).tolist(), scores_3d=scores.astype(np.float64).tolist(),
+                labels_3d=labels.astype(np.int64).tolist(), label_names=[class_names[int(i)] for i in labels])
 
 
 def write_json(out_dir: str, record: Dict) -> str:
@@ -68,11 +75,18 @@ def write_kitti(out_dir: str, pred, class_names: Sequence[str], score_thr: float
     meta = pred.metainfo
     if "calib" not in meta:
         return None
-    boxes, scores, labels = select(pred, score_thr)
-    annos = radar_boxes_to_kitti_annos(boxes, scores, labels, class_names,
-                                       meta["calib"], meta["image_shape"], limit_range)
+    return write_kitti_arrays(out_dir, str(meta["sample_idx"]), *select(pred, score_thr), class_names,
+                              meta["calib"], meta["image_shape"], limit_range)
+
+
+def write_kitti_arrays(out_dir: str, frame: str, boxes: np.ndarray, scores: np.ndarray, labels: np.ndarray,
+                       class_names: Sequence[str], calib: Dict[str, np.ndarray], image_shape: Sequence[int],
+                       limit_range: Sequence[float]) -> str:
+    """`write_kitti` of predictions given as arrays (already selected) with the frame's calibration."""
+    annos = radar_boxes_to_kitti_annos(np.asarray(boxes), np.asarray(scores), np.asarray(labels), class_names,
+                                       calib, image_shape, limit_range)
     folder = os.path.join(out_dir, "kitti")
     os.makedirs(folder, exist_ok=True)
-    path = os.path.join(folder, f"{meta['sample_idx']}.txt")
+    path = os.path.join(folder, f"{frame}.txt")
     write_kitti_result(path, annos)
     return path

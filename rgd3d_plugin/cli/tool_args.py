@@ -1,15 +1,18 @@
-"""The command-line pieces tools/train.py and tools/test.py share: arguments, the run's config, its runner."""
+"""The command-line pieces the tools share: arguments, the run's config, its hold on the work dir, its runner."""
 import argparse
+import contextlib
 import os
 import os.path as osp
-from typing import Optional, Sequence
+from typing import Iterator, Optional, Sequence
 
 from mmengine.config import Config, DictAction
 
 from rgd3d_plugin.apis.model_building import load_config
 from rgd3d_plugin.engine.runner import RGD3DRunner
+from rgd3d_plugin.engine.runner.cpu_distributed import launcher_rank
 from rgd3d_plugin.registry import RUNNERS
 from rgd3d_plugin.runtime.checkpoint_loading import UNSAFE_ENV
+from rgd3d_plugin.runtime.work_dir_hold import hold_work_dir
 
 
 def add_unsafe_checkpoint_argument(parser: argparse.ArgumentParser) -> None:
@@ -23,6 +26,14 @@ def apply_unsafe_checkpoint_argument(args: argparse.Namespace) -> None:
     """Makes `--allow-unsafe-checkpoints` act on every checkpoint this process loads."""
     if args.allow_unsafe_checkpoints:
         os.environ[UNSAFE_ENV] = "1"
+
+
+def add_partial_checkpoint_argument(parser: argparse.ArgumentParser) -> None:
+    """`--allow-partial-checkpoint`: the knowing opt-out of strict checkpoint loading (docs/reliability.md)."""
+    parser.add_argument("--allow-partial-checkpoint", action="store_true",
+                        help="use a checkpoint whose weights do not all fit the model (missing, unexpected or of "
+                             "another shape), with a logged warning: the weights it lacks keep their random "
+                             "initialisation. Without it, such a checkpoint is an error")
 
 
 def add_run_arguments(parser: argparse.ArgumentParser, cfg_example: str) -> None:
@@ -58,6 +69,21 @@ def load_run_config(args: argparse.Namespace) -> Config:
     elif cfg.get("work_dir") is None:
         cfg.work_dir = osp.join("./work_dirs", osp.splitext(osp.basename(args.config))[0])
     return cfg
+
+
+@contextlib.contextmanager
+def hold_run_work_dir(cfg: Config) -> Iterator[Optional[str]]:
+    """The run's hold on `cfg.work_dir` (`runtime.work_dir_hold`) for the `with` block: taken by rank 0 of a
+    launcher's run (before any process group exists), shared by the other ranks, which take none.
+
+    Raises:
+        WorkDirBusyError: if another live run holds the work dir.
+    """
+    if launcher_rank(cfg.launcher) != 0:
+        yield None
+        return
+    with hold_work_dir(cfg.work_dir) as lock:
+        yield lock
 
 
 def build_runner(cfg: Config):

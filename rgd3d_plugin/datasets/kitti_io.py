@@ -103,12 +103,14 @@ def empty_annos() -> Dict[str, np.ndarray]:
                 location=np.zeros((0, 3)), rotation_y=np.zeros(0), score=np.zeros(0))
 
 
-def read_label(path: str) -> Dict[str, np.ndarray]:
+def read_label(path: str, detections: bool = False) -> Dict[str, np.ndarray]:
     """Reads a KITTI label file, keeping every line (DontCare and all classes).
 
     Args:
         path: the label_2 .txt file; each line `type truncated occluded alpha x1 y1 x2 y2 h w l x y z ry
             [score]`, camera frame, (x, y, z) the bottom centre.
+        detections: the file holds detections (a result file): a negative size is an error (in a label
+            file it is KITTI's placeholder of DontCare lines).
 
     Returns:
         dict of numpy arrays: name [M] str, truncated [M], occluded [M] int64, alpha [M], bbox [M, 4],
@@ -118,9 +120,13 @@ def read_label(path: str) -> Dict[str, np.ndarray]:
         raise FileNotFoundError(f"label file not found: {path}")
     names: List[str] = []
     rows: List[List[float]] = []
-    with open(path) as f:
-        for lineno, line in enumerate(f, 1):
-            fields = line.split()
+    with open(path, "rb") as f:
+        for lineno, raw in enumerate(f, 1):
+            try:
+                fields = raw.decode("utf-8").split()
+            except UnicodeDecodeError as err:
+                raise ValueError(f"{path}:{lineno}: not a line of text (byte 0x{raw[err.start]:02x} at column "
+                                 f"{err.start + 1}): a KITTI label file is text") from None
             if not fields:
                 continue
             if len(fields) not in (15, 16):
@@ -135,6 +141,8 @@ def read_label(path: str) -> Dict[str, np.ndarray]:
                     raise ValueError(f"{path}:{lineno}: field '{name}' is not a number: '{text}'") from None
                 if not math.isfinite(values[-1]):
                     raise ValueError(f"{path}:{lineno}: field '{name}' is not finite: '{text}'")
+                if detections and name in ("height", "width", "length") and values[-1] < 0:
+                    raise ValueError(f"{path}:{lineno}: a detection's {name} is negative: '{text}'")
             names.append(fields[0])
             rows.append(values + [0.0] * (15 - len(values)))
     if not rows:

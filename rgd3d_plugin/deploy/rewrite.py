@@ -18,7 +18,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from rgd3d_plugin.precision import conv_parts, model_precision
+from rgd3d_plugin.precision import model_precision
 
 TAP_MAX_OUT_CHANNELS = 8  # wider convolutions stay oneDNN's
 
@@ -104,15 +104,16 @@ def is_foldable(proj: nn.Module, conv: nn.Module) -> bool:
             and conv.in_channels == proj.out_channels)
 
 
-def _fold_projection(detector: nn.Module) -> None:
-    """Folds `pts_bev_proj` into the head's shared convolution where both have the shapes it needs."""
-    proj, head = getattr(detector, "pts_bev_proj", None), detector.pts_bbox_head
+def _fold_projection(dense: nn.Module) -> nn.Module:
+    """`dense` (a detector's `dense_network()`) with its projection folded into the head's shared convolution,
+    where both have the shapes it needs (else `dense` itself)."""
+    proj, head = dense.bev_proj, dense.head
     conv = getattr(getattr(head, "shared_conv", None), "conv", None)
     if proj is None or conv is None or not is_foldable(proj, conv):
-        return
+        return dense
     head.shared_conv.conv = ProjectedConv2d(proj, conv)
     head.in_channels = proj.in_channels  # the head now takes the neck's map
-    detector.pts_bev_proj = None
+    return dense.replace(bev_proj=None, head=head)
 
 
 def is_tap_convertible(module: nn.Module) -> bool:
@@ -130,13 +131,16 @@ def _replace_tap_convolutions(module: nn.Module) -> None:
 
 def rewrite_for_export(detector: nn.Module) -> nn.Module:
     """A copy of `detector` (eval mode) with channels_last convolution weights and, in fp32, the BEV projection
-    folded into the head and `TapConv2d` for the narrow 3x3 convolutions of its convolutional parts."""
+    folded into the head and `TapConv2d` for the narrow 3x3 convolutions of its convolutional part (reached
+    through the detector's `dense_network()` / `set_dense_network`)."""
     rewritten = copy.deepcopy(detector).eval()
     fp32 = model_precision(rewritten) == "fp32"
+    dense = rewritten.dense_network()
     if fp32:
-        _fold_projection(rewritten)
-    for part in conv_parts(rewritten):
+        dense = _fold_projection(dense)
+    for part in dense.conv_parts:
         part.to(memory_format=torch.channels_last)  # the folded weights too
         if fp32:
             _replace_tap_convolutions(part)
+    rewritten.set_dense_network(dense)
     return rewritten

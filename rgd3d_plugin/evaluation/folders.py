@@ -14,7 +14,7 @@ from .protocols import get_protocol
 def _read(path: str, what: str) -> Dict[str, np.ndarray]:
     if not os.path.isfile(path):
         raise FileNotFoundError(f"{what} file missing: {path}")
-    return read_label(path)
+    return read_label(path, detections=what == "result")
 
 
 def evaluate_kitti_folders(gt_label_dir: str, result_dir: str, protocol: str = "vod",

@@ -15,6 +15,7 @@ from torch import Tensor
 from . import dispatch
 from .bev_gaussian_projection import project_gaussians_bev
 from .bev_gaussian_splat_ref import bev_gaussian_splat_ref
+from .tensor_checks import FLOATS, check_tensor
 
 _OP_NAME = "bev_gaussian_splat"
 
@@ -80,30 +81,18 @@ def bev_gaussian_splat(means: Tensor, scales: Tensor, rotations: Tensor, opaciti
     return out
 
 
-def _check_tensor(t, name: str, ndim: int, last, n, dtypes, device=None):
-    if not isinstance(t, Tensor):
-        raise TypeError(f"{_OP_NAME}: {name} must be a Tensor, got {type(t).__name__}")
-    if t.dim() != ndim or (n is not None and t.shape[0] != n) or (last is not None and t.shape[-1] != last):
-        want = "[N]" if ndim == 1 else f"[N, {last if last is not None else 'C'}]"
-        raise ValueError(f"{_OP_NAME}: {name} must have shape {want} with N = {n}, got {list(t.shape)}")
-    if t.dtype not in dtypes:
-        raise TypeError(f"{_OP_NAME}: {name} must have dtype {' or '.join(map(str, dtypes))}, got {t.dtype}")
-    if device is not None and t.device != device:
-        raise ValueError(f"{_OP_NAME}: {name} is on {t.device}, means on {device}")
-
-
 def _check_args(means, scales, rotations, opacities, features, batch_idx, batch_size, bev_range, bev_shape, eps2d,
                 alpha_min, alpha_max, t_min):
     """Checks what needs no pass over the data. Returns (H, W)."""
-    _check_tensor(means, "means", 2, 3, None, (torch.float32, torch.float64))
-    n, dtype, device = means.shape[0], means.dtype, means.device
-    _check_tensor(scales, "scales", 2, 3, n, (dtype,), device)
-    _check_tensor(rotations, "rotations", 2, 4, n, (dtype,), device)
-    _check_tensor(opacities, "opacities", 1, None, n, (dtype,), device)
-    _check_tensor(features, "features", 2, None, n, (dtype,), device)
+    check_tensor(_OP_NAME, "means", means, ("N", 3), FLOATS)
+    n, like = ("N", means.shape[0]), ("means", means)  # the others: N rows, the dtype and device of means
+    check_tensor(_OP_NAME, "scales", scales, (n, 3), like=like)
+    check_tensor(_OP_NAME, "rotations", rotations, (n, 4), like=like)
+    check_tensor(_OP_NAME, "opacities", opacities, (n,), like=like)
+    check_tensor(_OP_NAME, "features", features, (n, "C"), like=like)
     if features.shape[1] < 1:
         raise ValueError(f"{_OP_NAME}: features must have C >= 1 channels, got {list(features.shape)}")
-    _check_tensor(batch_idx, "batch_idx", 1, None, n, (torch.int64,), device)
+    check_tensor(_OP_NAME, "batch_idx", batch_idx, (n,), torch.int64, like=like)
     if dispatch.tracing():  # see dispatch: the scalars were checked eagerly, and may be symbolic now
         return bev_shape[0], bev_shape[1]
     if isinstance(batch_size, bool) or not isinstance(batch_size, numbers.Integral) or batch_size < 1:
@@ -145,17 +134,13 @@ def _check_values(means, scales, rotations, opacities, features, batch_idx, batc
 
 
 def _check_fake_args(means2d, cov2d, opacities, features, means3d, batch_idx):
-    """The shapes and dtypes the compiled kernels check, as torch._check (symbolic shapes allowed)."""
-    n = features.shape[0]
-    torch._check(features.dim() == 2, lambda: f"{_OP_NAME}: features must be [N, C], got {features.shape}")
-    for t, name, width in ((means2d, "means2d", 2), (cov2d, "cov2d", 3), (means3d, "means3d", 3),
-                           (opacities, "opacities", None), (batch_idx, "batch_idx", None)):
-        want = [n] if width is None else [n, width]
-        torch._check(t.dim() == len(want), lambda: f"{_OP_NAME}: {name} must have shape {want}, got {t.shape}")
-        for size, expected in zip(t.shape, want):
-            torch._check(size == expected, lambda: f"{_OP_NAME}: {name} must have shape {want}, got {t.shape}")
-        dtype = torch.int64 if name == "batch_idx" else features.dtype
-        torch._check(t.dtype == dtype, lambda: f"{_OP_NAME}: {name} has dtype {t.dtype}, want {dtype}")
+    """The shapes, dtypes and devices the compiled kernels check (symbolic shapes allowed)."""
+    check_tensor(_OP_NAME, "features", features, ("N", "C"), FLOATS, fake=True)
+    n, like = features.shape[0], ("features", features)
+    for name, t, shape in (("means2d", means2d, (n, 2)), ("cov2d", cov2d, (n, 3)), ("means3d", means3d, (n, 3)),
+                           ("opacities", opacities, (n,))):
+        check_tensor(_OP_NAME, name, t, shape, like=like, fake=True)
+    check_tensor(_OP_NAME, "batch_idx", batch_idx, (n,), torch.int64, like=like, fake=True)
 
 
 def _fwd_fake(means2d, cov2d, opacities, features, means3d, batch_idx, batch_size, height, width, alpha_min,
@@ -170,12 +155,10 @@ def _fwd_fake(means2d, cov2d, opacities, features, means3d, batch_idx, batch_siz
 def _bwd_fake(grad_out, means2d, cov2d, opacities, features, means3d, batch_idx, final_t, n_contrib, batch_size,
               height, width, alpha_min, alpha_max):
     _check_fake_args(means2d, cov2d, opacities, features, means3d, batch_idx)
-    for t, name, want in ((grad_out, "grad_out", (batch_size, features.shape[1], height, width)),
-                          (final_t, "final_t", (batch_size, height, width)),
-                          (n_contrib, "n_contrib", (batch_size, height, width))):
-        torch._check(t.dim() == len(want), lambda: f"{_OP_NAME}: {name} must have shape {want}, got {t.shape}")
-        for size, expected in zip(t.shape, want):
-            torch._check(size == expected, lambda: f"{_OP_NAME}: {name} must have shape {want}, got {t.shape}")
+    pixels, like = (batch_size, height, width), ("features", features)
+    check_tensor(_OP_NAME, "grad_out", grad_out, (batch_size, features.shape[1], height, width), like=like, fake=True)
+    check_tensor(_OP_NAME, "final_t", final_t, pixels, like=like, fake=True)
+    check_tensor(_OP_NAME, "n_contrib", n_contrib, pixels, torch.int32, like=like, fake=True)
     return (torch.empty_like(means2d, memory_format=torch.contiguous_format),
             torch.empty_like(cov2d, memory_format=torch.contiguous_format),
             torch.empty_like(opacities, memory_format=torch.contiguous_format),

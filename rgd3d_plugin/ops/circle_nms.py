@@ -9,38 +9,25 @@ import torch
 
 from . import dispatch
 from .circle_nms_ref import circle_nms_ref
+from .tensor_checks import FLOATS, check_tensor
 
 _OP_NAME = "circle_nms"
 
 
+def _check_tensors(centers, valid, fake: bool = False) -> None:
+    check_tensor(_OP_NAME, "centers", centers, ("B", "K", 2), FLOATS, fake=fake)
+    rows = (("B", centers.shape[0]), ("K", centers.shape[1]))
+    check_tensor(_OP_NAME, "valid", valid, rows, torch.bool, like=("centers", centers), fake=fake)
+
+
 def _fake(centers, valid, dist_thresh, post_max_size):
-    """Fake kernel: the compiled kernels' shape and dtype checks; the mask has valid's shape."""
-    torch._check(centers.dim() == 3, lambda: f"{_OP_NAME}: centers must have shape [B, K, 2], got {centers.shape}")
-    torch._check(centers.shape[2] == 2, lambda: f"{_OP_NAME}: centers must have shape [B, K, 2], got {centers.shape}")
-    torch._check(centers.dtype in (torch.float32, torch.float64),
-                 lambda: f"{_OP_NAME}: centers must be float32 or float64, got {centers.dtype}")
-    torch._check(valid.dim() == 2, lambda: f"{_OP_NAME}: valid must have shape [B, K], got {valid.shape}")
-    torch._check(valid.shape[0] == centers.shape[0] and valid.shape[1] == centers.shape[1],
-                 lambda: f"{_OP_NAME}: valid must have shape [B, K] = {list(centers.shape[:2])}, got {valid.shape}")
-    torch._check(valid.dtype == torch.bool, lambda: f"{_OP_NAME}: valid must be bool, got {valid.dtype}")
+    """Fake kernel: the compiled kernels' shape, dtype and device checks; the mask has valid's shape."""
+    _check_tensors(centers, valid, fake=True)
     return torch.empty_like(valid)
 
 
 def _check_inputs(centers, valid, dist_thresh, post_max_size) -> None:
-    if not isinstance(centers, torch.Tensor) or not isinstance(valid, torch.Tensor):
-        raise TypeError(f"{_OP_NAME}: centers and valid must be Tensors, got {type(centers).__name__} and "
-                        f"{type(valid).__name__}")
-    if centers.dim() != 3 or centers.shape[-1] != 2:
-        raise ValueError(f"{_OP_NAME}: centers must have shape [B, K, 2], got {list(centers.shape)}")
-    if centers.dtype not in (torch.float32, torch.float64):
-        raise TypeError(f"{_OP_NAME}: centers must be float32 or float64, got {centers.dtype}")
-    if valid.shape != centers.shape[:2]:
-        raise ValueError(f"{_OP_NAME}: valid must have shape [B, K] = {list(centers.shape[:2])}, "
-                         f"got {list(valid.shape)}")
-    if valid.dtype != torch.bool:
-        raise TypeError(f"{_OP_NAME}: valid must be bool, got {valid.dtype}")
-    if valid.device != centers.device:
-        raise ValueError(f"{_OP_NAME}: valid is on {valid.device} but centers is on {centers.device}")
+    _check_tensors(centers, valid)
     if dispatch.tracing():  # the scalars were checked eagerly, and may be symbolic now
         return
     if isinstance(dist_thresh, bool) or not isinstance(dist_thresh, (int, float)):

@@ -12,44 +12,29 @@ import torch
 
 from . import dispatch
 from .radius_neighbors_ref import radius_neighbors_ref
+from .tensor_checks import FLOATS, check_tensor
 
 _OP_NAME = "radius_neighbors"
 
 
+def _check_tensors(xyz, batch_idx, fake: bool = False) -> None:
+    check_tensor(_OP_NAME, "xyz", xyz, ("N", 3), FLOATS, fake=fake)
+    check_tensor(_OP_NAME, "batch_idx", batch_idx, (("N", xyz.shape[0]),), torch.int64, like=("xyz", xyz), fake=fake)
+
+
 def _fake(xyz, batch_idx, radius):
-    """Fake kernel: the compiled kernels' shape and dtype checks, and a data-dependent number of pairs."""
-    torch._check(xyz.dim() == 2, lambda: f"{_OP_NAME}: xyz must have shape [N, 3], got {xyz.shape}")
-    torch._check(xyz.shape[1] == 3, lambda: f"{_OP_NAME}: xyz must have shape [N, 3], got {xyz.shape}")
-    torch._check(xyz.dtype in (torch.float32, torch.float64),
-                 lambda: f"{_OP_NAME}: xyz must be float32 or float64, got {xyz.dtype}")
-    torch._check(batch_idx.dim() == 1, lambda: f"{_OP_NAME}: batch_idx must have shape [N], got {batch_idx.shape}")
-    torch._check(batch_idx.shape[0] == xyz.shape[0],
-                 lambda: f"{_OP_NAME}: batch_idx must have shape [N] = [{xyz.shape[0]}], got {batch_idx.shape}")
-    torch._check(batch_idx.dtype == torch.int64, lambda: f"{_OP_NAME}: batch_idx must be int64, got {batch_idx.dtype}")
+    """Fake kernel: the compiled kernels' shape, dtype and device checks, and a data-dependent number of pairs."""
+    _check_tensors(xyz, batch_idx, fake=True)
     num_pairs = torch.library.get_ctx().new_dynamic_size()
     return xyz.new_empty(num_pairs, dtype=torch.long), xyz.new_empty(num_pairs, dtype=torch.long)
 
 
 def _check_inputs(xyz, batch_idx, radius) -> None:
-    if not isinstance(xyz, torch.Tensor):
-        raise TypeError(f"radius_neighbors: xyz must be a Tensor, got {type(xyz).__name__}")
-    if xyz.dim() != 2 or xyz.shape[1] != 3:
-        raise ValueError(f"radius_neighbors: xyz must have shape [N, 3], got {list(xyz.shape)}")
-    if xyz.dtype not in (torch.float32, torch.float64):
-        raise TypeError(f"radius_neighbors: xyz must be float32 or float64, got {xyz.dtype}")
-    if not isinstance(batch_idx, torch.Tensor):
-        raise TypeError(f"radius_neighbors: batch_idx must be a Tensor, got {type(batch_idx).__name__}")
-    if batch_idx.shape != (xyz.shape[0],):
-        raise ValueError(f"radius_neighbors: batch_idx must have shape [N] = [{xyz.shape[0]}], "
-                         f"got {list(batch_idx.shape)}")
-    if batch_idx.dtype != torch.long:
-        raise TypeError(f"radius_neighbors: batch_idx must be int64, got {batch_idx.dtype}")
-    if batch_idx.device != xyz.device:
-        raise ValueError(f"radius_neighbors: batch_idx is on {batch_idx.device} but xyz is on {xyz.device}")
+    _check_tensors(xyz, batch_idx)
     if dispatch.tracing():  # see dispatch: the radius was checked eagerly, and may be symbolic now
         return
     if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not math.isfinite(radius) or radius <= 0:
-        raise ValueError(f"radius_neighbors: radius must be a finite number > 0, got {radius!r}")
+        raise ValueError(f"{_OP_NAME}: radius must be a finite number > 0, got {radius!r}")
 
 
 def radius_neighbors(xyz: torch.Tensor, batch_idx: Optional[torch.Tensor], radius: float, *,

@@ -10,6 +10,8 @@ import os
 import secrets
 from typing import BinaryIO, Callable, Union
 
+from rgd3d_plugin.runtime.output_record import note_published
+
 Content = Union[str, bytes, Callable[[BinaryIO], None]]
 
 
@@ -28,6 +30,7 @@ def publish(written_path: str, path: str) -> None:
         os.fsync(folder)  # make the rename itself durable
     finally:
         os.close(folder)
+    note_published(path)
 
 
 def _new_temporary(path: str):
@@ -52,7 +55,8 @@ def atomic_write(path: Union[str, os.PathLike], content: Content) -> None:
 
     Raises:
         TypeError: if `content` is none of these; nothing is written.
-        OSError: if the folder is missing or not writable; `path` is left as it was.
+        OSError: if the folder is missing or not writable, or the disk is full; `path` is left as it was, and
+            the error names it when the system did not (a failed `write` names no file).
     """
     path = os.fspath(path)
     if not isinstance(content, (str, bytes)) and not callable(content):
@@ -66,7 +70,9 @@ def atomic_write(path: Union[str, os.PathLike], content: Content) -> None:
             else:
                 f.write(content.encode("utf-8") if isinstance(content, str) else content)
         publish(temporary, path)
-    except BaseException:  # an interrupt too: never leave the temporary file behind
+    except BaseException as err:  # an interrupt too: never leave the temporary file behind
         if os.path.exists(temporary):
             os.remove(temporary)
+        if isinstance(err, OSError) and err.filename is None:
+            err.filename = path
         raise

@@ -8,7 +8,8 @@ else a pickle could name, e.g. a function a crafted `__reduce__` would call, is 
 runs. A user who trusts a file that needs more opts out knowingly with `RGD3D_ALLOW_UNSAFE_CHECKPOINTS=1`
 (the tools' `--allow-unsafe-checkpoints`), which loads it with `weights_only=False` and logs a warning.
 
-`import rgd3d_plugin` installs `load_from_local_safe` as mmengine's loader for local paths.
+`import rgd3d_plugin` installs `load_from_local_safe` as mmengine's loader for local paths
+(rgd3d_plugin/integration/checkpoint_loader.py).
 """
 import contextlib
 import logging
@@ -17,7 +18,7 @@ import os.path as osp
 import pickle
 import re
 from _compat_pickle import IMPORT_MAPPING, NAME_MAPPING  # the Python 2 names that protocol-2 pickles write
-from typing import List
+from typing import List, Mapping, Optional
 
 import numpy as np
 import torch
@@ -27,12 +28,20 @@ UNSAFE_ENV = "RGD3D_ALLOW_UNSAFE_CHECKPOINTS"
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("", "0", "false", "no", "off")
 
 
-class UnsafeCheckpointError(pickle.UnpicklingError):
-    """A checkpoint whose pickle names something outside the allow-list (it was not loaded)."""
+class UnsafeCheckpointError(pickle.UnpicklingError, ValueError):
+    """A checkpoint whose pickle names something outside the allow-list (it was not loaded). A ValueError too:
+    for the tools, a diagnosed bad input (`rgd3d_plugin.cli.errors`)."""
 
 
-# What torch's weights-only unpickler says of bytes that are no pickle stream (e.g. a text file named .pth).
+class UnreadableCheckpointError(ValueError, RuntimeError):
+    """A file that is no torch checkpoint (empty, truncated, text or other bytes), or one that holds no dict:
+    nothing was loaded. A RuntimeError too, as this loader raised before."""
+
+
+# What torch's weights-only unpickler says of bytes that are no pickle stream (e.g. a text file named .pth),
+# and how it words a refused object (the only refusals of a file that is no zip checkpoint it can scan).
 _NOT_A_PICKLE = "Unsupported operand"
+_GLOBAL_REFUSAL = re.compile(r"(?i)global|getattr|not an allowed|unsupported class")
 
 
 def _numpy_multiarray():
@@ -104,17 +113,43 @@ def _python3_name(name: str) -> str:
     return f"{module}.{attr}"
 
 
-def _refused(filename: str, err: Exception) -> str:
-    """What the pickle needs beyond the allow-list (its GLOBAL names), else torch's reason for refusing it."""
+def _refusal(filename: str, err: Exception) -> Optional[str]:
+    """What makes the file unsafe to unpickle (the GLOBAL names its pickle needs beyond the allow-list, else
+    torch's reason for refusing it), or None when the file is no readable checkpoint at all."""
+    if not isinstance(err, pickle.UnpicklingError) or _NOT_A_PICKLE in str(err):
+        return None  # truncated, empty, text or other bytes: torch fails before judging any object
     allowed = {_global_name(g) for g in checkpoint_globals()}
     try:
         needed = {_python3_name(n) for n in torch.serialization.get_unsafe_globals_in_checkpoint(filename)}
-    except Exception:  # noqa: BLE001 (a file torch cannot scan: fall back on its message)
-        needed = set()
-    if needed - allowed:
+    except Exception:  # noqa: BLE001 (no zip checkpoint torch can scan: judge by its message alone)
+        needed = None
+    if needed and needed - allowed:
         return ", ".join(f"`{name}`" for name in sorted(needed - allowed))
     reason = re.search(r"WeightsUnpickler error:\s*(.+?)(?:\n|$)", str(err))
-    return reason.group(1) if reason else "an object outside the allow-list"
+    if reason is None or (needed is None and not _GLOBAL_REFUSAL.search(reason.group(1))):
+        return None  # a pickle torch could not even read: bytes that only look like one
+    return reason.group(1)
+
+
+def _unreadable(filename: str, err: Exception) -> UnreadableCheckpointError:
+    """The error for a file torch cannot read, with the gist of torch's reason (not its advice to unpickle
+    everything, which is no help for a file that is no checkpoint)."""
+    size = osp.getsize(filename)
+    if size == 0:
+        return UnreadableCheckpointError(f"checkpoint {filename} is not a readable torch checkpoint: it is empty")
+    text = " ".join(str(err).split())
+    reason = re.search(r"WeightsUnpickler error:\s*(.+?)(?: Check the | Please file|$)", text)
+    why = reason.group(1) if reason else text.split(". ")[0]
+    return UnreadableCheckpointError(f"checkpoint {filename} is not a readable torch checkpoint ({size} bytes, "
+                                     f"truncated or another kind of file): {type(err).__name__}: {why}")
+
+
+def _a_dict(checkpoint, filename: str):
+    """`checkpoint`, which must be a dict (what mmengine, torch and every loader of a state dict expect)."""
+    if not isinstance(checkpoint, Mapping):
+        raise UnreadableCheckpointError(f"checkpoint {filename} holds a {type(checkpoint).__name__}, not the dict a "
+                                        f"checkpoint is")
+    return checkpoint
 
 
 def load_from_local_safe(filename: str, map_location=None, *, allow_unsafe=None):
@@ -127,11 +162,12 @@ def load_from_local_safe(filename: str, map_location=None, *, allow_unsafe=None)
             logged warning) instead of refusing it; None reads `$RGD3D_ALLOW_UNSAFE_CHECKPOINTS`.
 
     Returns:
-        The checkpoint object (for mmengine: a dict with `meta`, `state_dict`, `message_hub`, ...).
+        The checkpoint: a dict (for mmengine: `meta`, `state_dict`, `message_hub`, ...; or a bare state dict).
 
     Raises:
         FileNotFoundError: if `filename` is not a file.
-        RuntimeError: if the file is not a readable torch checkpoint (e.g. truncated).
+        UnreadableCheckpointError: if the file is no torch checkpoint (empty, truncated, text, other bytes)
+            or holds something other than a dict; the message names the file.
         UnsafeCheckpointError: if its pickle names anything outside the allow-list and unsafe loading
             is not allowed; the message names it and says how to opt out.
     """
@@ -140,14 +176,13 @@ def load_from_local_safe(filename: str, map_location=None, *, allow_unsafe=None)
         raise FileNotFoundError(f"checkpoint {filename} can not be found")
     try:
         with _allowed_during_load():
-            return torch.load(filename, map_location=map_location, weights_only=True)
-    except pickle.UnpicklingError as err:
-        if _NOT_A_PICKLE in str(err):  # bytes that are no pickle at all: unreadable, not unsafe
-            raise RuntimeError(f"checkpoint {filename} is not a readable torch checkpoint: {err}") from err
-        refused = err
-    except (RuntimeError, EOFError, OSError) as err:
-        raise RuntimeError(f"checkpoint {filename} is not a readable torch checkpoint: {err}") from err
-    needs = _refused(filename, refused)
+            checkpoint = torch.load(filename, map_location=map_location, weights_only=True)
+    except Exception as err:  # noqa: BLE001 (whatever a file of junk makes the unpickler raise: classified here)
+        refused, needs = err, _refusal(filename, err)
+    else:
+        return _a_dict(checkpoint, filename)
+    if needs is None:
+        raise _unreadable(filename, refused) from refused
     if not _unsafe_allowed(allow_unsafe):
         raise UnsafeCheckpointError(
             f"{filename} is not a plain checkpoint: its pickle needs {needs}, which is none of "
@@ -158,12 +193,4 @@ def load_from_local_safe(filename: str, map_location=None, *, allow_unsafe=None)
     print_log(f"{filename} is not a plain checkpoint (its pickle needs {needs}); loading it with full "
               f"unpickling, as allowed ({UNSAFE_ENV}=1 or allow_unsafe=True): this runs any code the file holds",
               logger="current", level=logging.WARNING)
-    return torch.load(filename, map_location=map_location, weights_only=False)
-
-
-def install_checkpoint_loader() -> None:
-    """Makes `load_from_local_safe` mmengine's loader for local paths (the empty prefix; idempotent)."""
-    # Imported here: this module must not import mmengine.runner (whose import runs this function).
-    from mmengine.runner.checkpoint import CheckpointLoader
-
-    CheckpointLoader.register_scheme(prefixes="", loader=load_from_local_safe, force=True)
+    return _a_dict(torch.load(filename, map_location=map_location, weights_only=False), filename)

@@ -1,13 +1,14 @@
 """Runs a function right after a given module has been imported, without importing it ourselves.
 
-`import rgd3d_plugin` must make mmengine load checkpoints safely, yet stay cheap and work where mmengine
-is absent: the checkpoint loader is installed when mmengine's checkpoint module is first imported (or at
-once, if it already is). A one-shot finder at the front of `sys.meta_path` wraps that module's loader
-(the finder and loader protocols of importlib: `find_spec`, `create_module`, `exec_module`).
+The changes `rgd3d_plugin/integration/` makes to mmengine must happen when mmengine's modules load, yet
+`import rgd3d_plugin` must stay cheap and work where mmengine is absent: e.g. the checkpoint loader is installed
+when mmengine's checkpoint module is first imported (or at once, if it already is). A one-shot finder at the
+front of `sys.meta_path` wraps that module's loader (the finder and loader protocols of importlib: `find_spec`,
+`create_module`, `exec_module`).
 
-The interpreter start-up hook (`rgd3d_plugin_startup.py`) loads this module too, so that it imports only what
-start-up has loaded already: no typing or collections.abc (hence callbacks without a type hint), and
-importlib.util (~8 ms in a bare venv) only once a finder fires.
+The interpreter start-up hook (`rgd3d_plugin/integration/startup_hook.py`) loads this module too, so that it
+imports only what start-up has loaded already: no typing or collections.abc (hence callbacks without a type
+hint), and importlib.util (~8 ms in a bare venv) only once a finder fires.
 """
 import sys
 

@@ -10,6 +10,7 @@ import pytest
 from rgd3d_plugin.apis.pcd import read_pcd
 from rgd3d_plugin.cli.errors import BAD_INPUT_EXIT_CODE, diagnosed_message
 from tests import REPO_ROOT
+from tests.no_skip import skip_machine_lacks
 
 
 def _tool(name, *args, cwd):
@@ -99,3 +100,81 @@ def test_a_multi_line_message_becomes_one_line():
     with pytest.raises(FileNotFoundError) as err:
         raise_it()
     assert diagnosed_message(err.value, __file__) == "first second"
+
+
+_LABEL_LINE = "Car 0 0 0 100 100 200 200 1.5 1.6 3.9 2.0 1.0 10.0 0.1"
+
+
+def test_a_binary_result_file_is_one_line_naming_the_file_and_line(tmp_path):
+    (tmp_path / "gt").mkdir()
+    (tmp_path / "pred").mkdir()
+    (tmp_path / "gt" / "000001.txt").write_text(_LABEL_LINE + "\n")
+    (tmp_path / "pred" / "000001.txt").write_bytes(f"{_LABEL_LINE} 0.9\n".encode() + b"\x89PNG\r\n\x1a\x00\xff")
+    line = _one_error_line(_tool("eval_kitti.py", "gt", "pred", cwd=tmp_path))
+    assert line == "error: pred/000001.txt:2: not a line of text (byte 0x89 at column 1): a KITTI label file is text"
+
+
+def test_a_negative_detection_size_is_named_by_file_and_line(tmp_path):
+    (tmp_path / "gt").mkdir()
+    (tmp_path / "pred").mkdir()
+    (tmp_path / "gt" / "000001.txt").write_text(_LABEL_LINE + "\nDontCare -1 -1 -10 0 0 1 1 -1 -1 -1 -1000 -1000 "
+                                                              "-1000 -10\n")  # KITTI's placeholder sizes: fine
+    fields = _LABEL_LINE.split()
+    fields[9] = "-0.5"  # the width
+    (tmp_path / "pred" / "000001.txt").write_text(f"{_LABEL_LINE} 0.9\n{' '.join(fields)} 0.8\n")
+    line = _one_error_line(_tool("eval_kitti.py", "gt", "pred", cwd=tmp_path))
+    assert line == "error: pred/000001.txt:2: a detection's width is negative: '-0.5'"
+
+_STORAGE_TOOL = """
+import errno, json, sys
+from rgd3d_plugin.cli.errors import run_tool
+from rgd3d_plugin.runtime.atomic_write import atomic_write
+from rgd3d_plugin.runtime.output_record import declare_outputs
+
+def main():
+    if sys.argv[1] == "declared":
+        declare_outputs("work", "rerun the same command with --resume auto",
+                        saved_last=lambda: "the last complete checkpoint is work/epoch_1.pth")
+    atomic_write("done.json", "{}")
+    if sys.argv[2] == "write":
+        with open("/dev/full", "w") as f:  # a real ENOSPC, raised inside the standard library's io
+            json.dump({"a": 1}, f)
+    elif sys.argv[2] == "EROFS":
+        raise OSError(errno.EROFS, "Read-only file system", "work/log.json")
+    else:
+        raise OSError(errno.EIO, "Input/output error", "work/log.json")
+
+run_tool(main)
+"""
+
+
+@pytest.mark.parametrize("declared, failure, expected", [
+    ("declared", "write", "error: the outputs in work: No space left on device (ENOSPC). Saved: the last complete "
+                          "checkpoint is work/epoch_1.pth. To go on, free some space, then rerun the same command "
+                          "with --resume auto."),
+    ("undeclared", "write", "error: an output: No space left on device (ENOSPC). Saved: the last file saved "
+                            "completely is done.json. To go on, free some space, then rerun the same command."),
+    ("undeclared", "EROFS", "error: work/log.json: Read-only file system (EROFS). Saved: the last file saved "
+                            "completely is done.json. To go on, make it writable (or choose another folder), then "
+                            "rerun the same command."),
+    ("undeclared", "EIO", None),  # any other OSError is no diagnosis: its traceback stays
+])
+def test_storage_errors_are_one_line_wherever_raised(tmp_path, declared, failure, expected):
+    if failure == "write" and not os.path.exists("/dev/full"):
+        skip_machine_lacks("/dev/full (the device whose writes fail with ENOSPC)")
+    script = tmp_path / "writer_tool.py"
+    script.write_text(_STORAGE_TOOL)
+    proc = subprocess.run([sys.executable, str(script), declared, failure], capture_output=True, text=True,
+                          timeout=60, cwd=tmp_path)
+    if expected is None:
+        assert proc.returncode == 1 and proc.stderr.startswith("Traceback")
+        assert not any(line.startswith("error: ") for line in proc.stderr.splitlines())
+    else:
+        assert _one_error_line(proc) == expected
+
+
+def test_the_error_reporting_loads_neither_torch_nor_mmengine():
+    code = ("import sys, rgd3d_plugin.cli.errors; "
+            "print(sorted(m for m in ('torch', 'mmengine', 'numpy') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout.strip() == "[]", proc.stderr

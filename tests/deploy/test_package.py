@@ -188,3 +188,22 @@ def test_a_bf16_package(vod_example, demo_checkpoint, demo_model, tmp_path):
             assert abs(float(top) - float(ref_top)) < 0.02, frame.name
             best = got[0][got[1].argmax(), :3]
             assert torch.linalg.vector_norm(ref[0][:, :3] - best, dim=1).min() < 0.2, frame.name
+
+
+@pytest.mark.slow
+def test_infer_with_the_package_writes_what_config_and_checkpoint_write(demo_package, demo_checkpoint, vod_example,
+                                                                        tmp_path):
+    frames = real_frames(vod_example)
+    calib = vod_example / "radar" / "training" / "calib"
+    run_tool("infer.py", DEMO_CONFIG, demo_checkpoint, *frames, "--calib", calib, "--out-dir", tmp_path / "eager")
+    out = run_tool("infer.py", demo_package[0], *frames, "--calib", calib, "--out-dir", tmp_path / "pt2")
+    assert "3 frame(s)" in out and f"(fp32, {demo_package[0]})" in out
+    for frame in frames:
+        want, got = (json.loads((tmp_path / run / f"{frame.stem}.json").read_text()) for run in ("eager", "pt2"))
+        assert set(got) == set(want) | {"model"}
+        assert {k: got[k] for k in want if not k.endswith("_3d") and k != "label_names"} == \
+            {k: want[k] for k in want if not k.endswith("_3d") and k != "label_names"}
+        predictions = [(np.array(r["bboxes_3d"], np.float32).reshape(-1, 7), np.array(r["scores_3d"], np.float32),
+                        np.array(r["labels_3d"])) for r in (got, want)]
+        assert_parity(predictions[0], predictions[1], frame.name)
+        assert (tmp_path / "pt2" / "kitti" / f"{frame.stem}.txt").is_file()

@@ -10,6 +10,8 @@ import os
 import pytest
 import torch
 
+from tests.integration.log_notes import notes  # noqa: F401 (a fixture of test_scope_substitution.py)
+
 # mmdet3d's KITTI metric computes rotated IoUs with numba.cuda kernels; without a GPU numba's simulator runs
 # them on the CPU. Read when numba.cuda is first imported, so it is set before any test imports mmdet3d.
 if not torch.cuda.is_available():

@@ -50,7 +50,7 @@ def test_gaussian_pair_in_the_mmdet3d_sequence_equals_raw_points(vod_example):
     encoder, scatter = (MODELS.build(cfg) for cfg in GAUSSIAN_PAIR)
     bev, num_points = mmdet3d_extract_pts_feat(MODELS.build(VOXEL_LAYER).eval(), encoder, scatter, frames)
     assert int(num_points.sum()) == sum(len(f) for f in frames)  # no point was dropped
-    raw = scatter(encoder(frames), batch_size=len(frames))
+    raw = scatter(encoder(points=frames), batch_size=len(frames))
     assert bev.shape == raw.shape == (3, 64, 320, 320)
     torch.testing.assert_close(bev, raw, rtol=1e-4, atol=1e-4)
     assert raw.abs().amax() > 0.1

@@ -229,7 +229,8 @@ def test_mmdet_loss_names_build_ours_without_mmdet():
                                                         out_size_factor=1, voxel_size=[1, 1], code_size=7),
                                         loss_cls=dict(type="mmdet.GaussianFocalLoss"))).loss_cls,
                       GaussianFocalLoss)
-    with pytest.raises(KeyError, match="mmdet.FocalLoss"):
+    with pytest.raises(ValueError, match=r"loss_cls: no scope tried provides the type 'mmdet.FocalLoss' .*"
+                                         r"scopes tried: rgd3d_plugin, mmdet"):
         MODELS.build(dict(type="CenterHead", tasks=[dict(num_class=1, class_names=["Car"])],
                           bbox_coder=dict(type="CenterPointBBoxCoder", pc_range=[0, 0], out_size_factor=1,
                                           voxel_size=[1, 1], code_size=7), loss_cls=dict(type="mmdet.FocalLoss")))

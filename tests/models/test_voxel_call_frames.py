@@ -73,7 +73,7 @@ def assert_voxel_call_equals_raw_points(dataset, paths):
     with torch.no_grad():
         for start in range(0, len(frames), BATCH):
             chunk = frames[start:start + BATCH]
-            raw = scatter(encoder(chunk), batch_size=len(chunk))
+            raw = scatter(encoder(points=chunk), batch_size=len(chunk))
             voxel = voxel_call(encoder, scatter, chunk)
             assert voxel.shape == raw.shape == (len(chunk), 64, *scatter.output_shape)
             scale = float(raw.abs().amax())
@@ -123,7 +123,7 @@ def test_input_order_would_fail_the_tolerance(tj4d_sample):
     assert int(torch.unique(frames[0][:, 2], return_counts=True)[1].max()) >= 5  # points sharing a height
     encoder, scatter = encoder_and_scatter("tj4d")
     with torch.no_grad():
-        raw = input_order_map(encoder(frames), scatter)
+        raw = input_order_map(encoder(points=frames), scatter)
         voxel = input_order_map(voxel_call_gaussians(encoder, frames)[0], scatter)
     assert float((voxel - raw).abs().amax()) / float(raw.abs().amax()) > 1e-4
 
@@ -135,8 +135,8 @@ def test_encoder_gaussians_do_not_depend_on_point_order(vod_example):
     perms = [torch.randperm(len(f), generator=torch.Generator().manual_seed(i)) for i, f in enumerate(frames)]
     encoder, _ = encoder_and_scatter("vod")
     with torch.no_grad():
-        given = encoder(frames)
-        shuffled = encoder([f[p] for f, p in zip(frames, perms)])
+        given = encoder(points=frames)
+        shuffled = encoder(points=[f[p] for f, p in zip(frames, perms)])
     offsets = torch.tensor([0] + [len(f) for f in frames]).cumsum(0)[:-1]
     back = torch.argsort(torch.cat([p + o for p, o in zip(perms, offsets)]))  # shuffled position of each point
     for name in ("means", "scales", "rotations", "opacities", "features", "batch_idx"):

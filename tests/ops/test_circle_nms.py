@@ -90,7 +90,8 @@ def test_empty_inputs_and_non_contiguous_centres():
     ((torch.zeros(1, 3, 2), torch.ones(1, 3, dtype=torch.bool), 1.0, -1), ValueError,
      "post_max_size must be an int >= 0, got -1"),
     ((torch.zeros(1, 3, 2), torch.ones(1, 3, dtype=torch.bool), "1", 5), TypeError, "dist_thresh must be a number"),
-    (([[0.0, 0.0]], torch.ones(1, 1, dtype=torch.bool), 1.0, 5), TypeError, "centers and valid must be Tensors"),
+    (([[0.0, 0.0]], torch.ones(1, 1, dtype=torch.bool), 1.0, 5), TypeError, "centers must be a Tensor, got list"),
+    ((torch.zeros(1, 1, 2), [True], 1.0, 5), TypeError, "valid must be a Tensor, got list"),
 ])
 def test_bad_input_is_named(args, error, message):
     with pytest.raises(error, match=message):

@@ -38,7 +38,7 @@ def test_encoder_on_cuda_matches_cpu():
     torch.manual_seed(0)
     encoder = PointGaussianEncoder(7, 16)
     frames = [torch.rand(300, 7) * 5, torch.rand(120, 7) * 5]
-    want = encoder(frames)
-    got = encoder.cuda()([f.cuda() for f in frames])
+    want = encoder(points=frames)
+    got = encoder.cuda()(points=[f.cuda() for f in frames])
     for a, b in zip(want[:5], got[:5]):
         torch.testing.assert_close(b.cpu(), a, rtol=1e-4, atol=1e-4)

@@ -31,15 +31,15 @@ def nan_at(t, index=0):
 
 BAD = [
     ("means", lambda t: t[:, :2], ValueError, r"means must have shape \[N, 3\]"),
-    ("means", lambda t: t.long(), TypeError, r"means must have dtype"),
-    ("scales", lambda t: t[:4], ValueError, r"scales must have shape \[N, 3\] with N = 5"),
-    ("scales", lambda t: t.double(), TypeError, r"scales must have dtype torch.float32"),
+    ("means", lambda t: t.long(), TypeError, r"means must be float32 or float64, got torch.int64"),
+    ("scales", lambda t: t[:4], ValueError, r"scales must have shape \[N, 3\] = \[5, 3\], got \[4, 3\]"),
+    ("scales", lambda t: t.double(), TypeError, r"scales must be float32, the dtype of means, got torch.float64"),
     ("rotations", lambda t: t[:, :3], ValueError, r"rotations must have shape \[N, 4\]"),
     ("opacities", lambda t: t[:, None], ValueError, r"opacities must have shape \[N\]"),
     ("features", lambda t: t[:, 0], ValueError, r"features must have shape \[N, C\]"),
     ("features", lambda t: t[:, :0], ValueError, r"features must have C >= 1"),
     ("features", lambda t: t.to("meta"), ValueError, r"features is on meta"),
-    ("batch_idx", lambda t: t.int(), TypeError, r"batch_idx must have dtype torch.int64"),
+    ("batch_idx", lambda t: t.int(), TypeError, r"batch_idx must be int64, got torch.int32"),
     ("batch_idx", lambda t: t + 1, ValueError, r"batch_idx has values outside \[0, 2\)"),
     ("batch_idx", lambda t: t - 1, ValueError, r"batch_idx has values outside"),
     ("means", lambda t: t.numpy(), TypeError, r"means must be a Tensor"),
@@ -148,14 +148,14 @@ def test_compiled_backward_checks_its_arguments():
         bwd(out, *args[:6], final_t, n_contrib.long(), *args[6:11])
 
 
-@pytest.mark.parametrize("changes, match", [(changes, match) for changes, _, match in FWD_BAD[:3]])
-def test_fake_kernel_checks_shapes(changes, match):
-    # Under FakeTensorMode (what torch.compile traces with) the registered fake kernel raises for the same shapes
-    # (torch._check raises RuntimeError).
+@pytest.mark.parametrize("changes, error, match", FWD_BAD[:3])
+def test_fake_kernel_checks_shapes(changes, error, match):
+    # Under FakeTensorMode (what torch.compile traces with) the registered fake kernel raises the compiled op's
+    # error for the same shapes.
     from torch._subclasses.fake_tensor import FakeTensorMode
     with FakeTensorMode() as mode:
         args = [mode.from_tensor(a) if isinstance(a, torch.Tensor) else a for a in _raw_args(**changes)]
-        with pytest.raises(RuntimeError, match=match):
+        with pytest.raises(error, match=match):
             torch.ops.rgd3d_plugin._bev_gaussian_splat_fwd(*args)
 
 

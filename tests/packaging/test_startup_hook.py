@@ -15,10 +15,9 @@ import sys
 import sysconfig
 
 from tests import REPO_ROOT
-from tests.packaging.config_results import result_line, without_scope
+from tests.packaging.config_results import HOOK_FILES, HOOK_MODULES, result_line, without_scope
 
 PROBE = pathlib.Path(__file__).resolve().with_name("startup_probe.py")
-HOOK_MODULES = ["rgd3d_plugin_startup", "rgd3d_plugin_startup.config_provider", "rgd3d_plugin_startup.import_hooks"]
 
 # No custom_imports anywhere in its chain of bases: reading it imports nothing of ours beyond the hook.
 MODEL_ONLY = ("_base_ = ['rgd3d_plugin::_base_/models/rgd3d_vod.py']\n"
@@ -58,8 +57,8 @@ def test_a_base_resolves_in_a_process_that_imported_only_mmengine(tmp_path):
     assert result["at_start_up"] == HOOK_MODULES  # loaded by path: the package's __init__ did not run
     package = REPO_ROOT / "rgd3d_plugin"
     assert result["files"] == {"rgd3d_plugin_startup": str(REPO_ROOT / "rgd3d_plugin_startup.py"),
-                               "rgd3d_plugin_startup.config_provider": str(package / "config_provider.py"),
-                               "rgd3d_plugin_startup.import_hooks": str(package / "runtime" / "import_hooks.py")}
+                               **{f"rgd3d_plugin_startup.{name}": str(package.joinpath(*path.split("/")))
+                                  for name, path in HOOK_FILES.items()}}
     assert "rgd3d_plugin" not in result["after_mmengine"]
     assert result["entry"] == "rgd3d_plugin_startup.config_provider"
     assert result["error"] is None
@@ -88,7 +87,8 @@ def test_the_drop_in_config_reads_before_its_custom_imports_run(tmp_path):
 
 def test_opting_out_brings_back_mmengines_refusal(tmp_path):
     result = _probe(tmp_path, MODEL_ONLY, "_base_/models/rgd3d_vod.py", RGD3D_NO_STARTUP_HOOK="1")
-    assert result["at_start_up"] == ["rgd3d_plugin_startup"]  # imported by the .pth, did nothing
+    # Imported by the .pth, it read its switch (the one rule of integration/switches.py) and did nothing else.
+    assert result["at_start_up"] == ["rgd3d_plugin_startup", "rgd3d_plugin_startup.switches"]
     assert result["entry"] is None
     assert result["error"] == "mmengine does not support to load rgd3d_plugin config."
 

@@ -19,7 +19,7 @@ import pytest
 
 from tests import REPO_ROOT
 from tests.interop.doc_configs import config_snippets
-from tests.packaging.config_results import result_line
+from tests.packaging.config_results import HOOK_MODULES, result_line
 
 pytestmark = pytest.mark.slow
 
@@ -143,8 +143,7 @@ def test_the_start_up_hook_reads_a_base_in_a_process_that_imported_only_mmengine
     proc = _run([python, REPO_ROOT / "tests" / "packaging" / "startup_probe.py", "my_experiment.py",
                  REPO_ROOT / "configs" / "_base_" / "models" / "rgd3d_vod.py"], cwd=tmp_path, env=_clean_env())
     result = result_line(proc.stdout)
-    assert result["at_start_up"] == ["rgd3d_plugin_startup", "rgd3d_plugin_startup.config_provider",
-                                     "rgd3d_plugin_startup.import_hooks"]
+    assert result["at_start_up"] == HOOK_MODULES
     assert all(pathlib.Path(f).is_relative_to(site) for f in result["files"].values()), result["files"]
     assert result["entry"] == "rgd3d_plugin_startup.config_provider"
     assert result["error"] is None and "rgd3d_plugin" not in result["after_read"]

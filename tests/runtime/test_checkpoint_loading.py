@@ -295,3 +295,30 @@ def test_mmengine_loader_reads_mmengine_checkpoints(tmp_path):
     assert ckpt["meta"]["seed"] == 3
     assert isinstance(ckpt["message_hub"]["log_scalars"]["loss"], HistoryBuffer)
     torch.testing.assert_close(ckpt["state_dict"]["w"], torch.arange(3.0))
+
+
+def test_files_that_are_no_checkpoint_are_named(tmp_path):
+    good = tmp_path / "good.pth"
+    torch.save(dict(meta=dict(epoch=1), state_dict=dict(w=torch.arange(50.0))), good)
+    cases = {"empty.pth": (b"", "it is empty"),
+             "cut.pth": (good.read_bytes()[:300], "(300 bytes, truncated or another kind of file): RuntimeError: "
+                                                  "PytorchStreamReader failed reading zip archive"),
+             # Text whose first byte is a pickle opcode: torch raised IndexError (pop from empty list) / KeyError.
+             "dots.pth": (b"...\n", "(4 bytes, truncated or another kind of file): "),
+             "notes.pth": (b"hello world\n", "(12 bytes, truncated or another kind of file): "),
+             "readme.pth": (b"weights: see the README\n", "UnpicklingError: Unsupported operand"),
+             "junk.pth": (bytes(range(256)) * 4, "(1024 bytes, truncated or another kind of file)")}
+    for name, (data, reason) in cases.items():
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(checkpoint_loading.UnreadableCheckpointError) as unreadable:
+            load_from_local_safe(str(tmp_path / name))
+        message = str(unreadable.value)
+        assert message.startswith(f"checkpoint {tmp_path / name} is not a readable torch checkpoint") and \
+            reason in message, message
+        assert isinstance(unreadable.value, ValueError) and isinstance(unreadable.value, RuntimeError)
+    listed = tmp_path / "list.pth"
+    torch.save([torch.zeros(2)], listed)  # a readable pickle, but no checkpoint
+    with pytest.raises(checkpoint_loading.UnreadableCheckpointError,
+                       match=rf"checkpoint {listed} holds a list, not the dict a checkpoint is"):
+        load_from_local_safe(str(listed))
+    assert issubclass(UnsafeCheckpointError, ValueError)  # a diagnosed bad input for the tools, too

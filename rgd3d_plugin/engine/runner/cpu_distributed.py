@@ -1,5 +1,6 @@
-"""Process-group set-up for distributed training on CPUs (gloo), for the pytorch and slurm launchers, and the
-orderly shutdown of a run's process group (any backend)."""
+"""Process-group set-up for distributed training on CPUs (gloo), for the pytorch and slurm launchers, a
+process's rank as its launcher gave it (readable before the group exists), and the orderly shutdown of a run's
+process group (any backend)."""
 import datetime
 import os
 import subprocess
@@ -32,6 +33,27 @@ def init_cpu_process_group(launcher: str, timeout_s: Optional[float] = None) -> 
                            "start the job with tools/dist_train.sh (torchrun) or tools/slurm_train.sh")
     kwargs = {} if timeout_s is None else {"timeout": datetime.timedelta(seconds=timeout_s)}
     dist.init_process_group(backend="gloo", init_method="env://", **kwargs)
+
+
+def launcher_rank(launcher: str) -> int:
+    """This process's global rank as its launcher set it, readable before any process group exists.
+
+    Args:
+        launcher: 'none' (rank 0), 'pytorch' (torchrun's RANK) or 'slurm' (srun's SLURM_PROCID).
+
+    Raises:
+        ValueError: for another launcher, or a rank variable that is not an integer.
+    """
+    if launcher == "none":
+        return 0
+    if launcher not in ("pytorch", "slurm"):
+        raise ValueError(f"launcher must be 'none', 'pytorch' or 'slurm', got {launcher!r}")
+    variable = "RANK" if launcher == "pytorch" else "SLURM_PROCID"
+    value = os.environ.get(variable, "0")
+    try:
+        return int(value)
+    except ValueError:
+        raise ValueError(f"launcher {launcher!r}: {variable}={value!r} is not an integer rank") from None
 
 
 def _export_slurm_env() -> None:

@@ -12,6 +12,8 @@ from torch import nn
 from rgd3d_plugin.models.layers import require_default
 from rgd3d_plugin.registry import MODELS, build_nested
 
+from .dense_network import DenseNetwork, dense_features
+
 # mmdet3d's MVXTwoStageDetector parts that this single-modality detector does not have: accepted as None.
 _ABSENT_PARTS = ("pts_fusion_layer", "img_backbone", "img_neck", "img_rpn_head", "img_roi_head")
 
@@ -33,7 +35,8 @@ class RadarGaussianDet3D(BaseModel):
     """Single-stage BEV radar detector.
 
     Args:
-        pts_voxel_encoder: the point encoder (PointGaussianEncoder, or PillarFeatureNet with voxels).
+        pts_voxel_encoder: the point encoder (PointGaussianEncoder, or PillarFeatureNet with voxels), called as
+            `encoder(points=[Tensor[N_i, C]])`, or `encoder(voxels, num_points, coors)` with voxels.
         pts_middle_encoder: the BEV scatter (GaussianSplatScatter or PointPillarsScatter).
         pts_backbone: SECOND.
         pts_neck: SECONDFPN (its first output is used).
@@ -68,17 +71,18 @@ class RadarGaussianDet3D(BaseModel):
                 raise ValueError(f"RadarGaussianDet3D: {name} has unknown key(s) {unknown}; only 'pts' (the "
                                  f"head's settings) is read")
         # Built here: BaseModel would look the type up in mmengine's root registry, outside this scope.
-        preprocessor = build_nested(MODELS, dict(data_preprocessor or dict(type="Det3DDataPreprocessor")))
+        preprocessor = build_nested(MODELS, dict(data_preprocessor or dict(type="Det3DDataPreprocessor")),
+                                    key="data_preprocessor")
         super().__init__(data_preprocessor=preprocessor, init_cfg=init_cfg)
-        self.pts_voxel_encoder = build_nested(MODELS, pts_voxel_encoder)
-        self.pts_middle_encoder = build_nested(MODELS, pts_middle_encoder)
+        self.pts_voxel_encoder = build_nested(MODELS, pts_voxel_encoder, key="pts_voxel_encoder")
+        self.pts_middle_encoder = build_nested(MODELS, pts_middle_encoder, key="pts_middle_encoder")
         self._check_encoder_matches_scatter()
-        self.pts_backbone = build_nested(MODELS, pts_backbone)
-        self.pts_neck = build_nested(MODELS, pts_neck) if pts_neck else None
+        self.pts_backbone = build_nested(MODELS, pts_backbone, key="pts_backbone")
+        self.pts_neck = build_nested(MODELS, pts_neck, key="pts_neck") if pts_neck else None
         self.pts_bev_proj = build_bev_projection(pts_bev_proj)
         head = dict(pts_bbox_head)
         head.update(train_cfg=(train_cfg or {}).get("pts"), test_cfg=(test_cfg or {}).get("pts"))
-        self.pts_bbox_head = build_nested(MODELS, head)
+        self.pts_bbox_head = build_nested(MODELS, head, key="pts_bbox_head")
         self.authors_init = authors_init
 
     def _check_encoder_matches_scatter(self) -> None:
@@ -103,31 +107,45 @@ class RadarGaussianDet3D(BaseModel):
             raise ValueError("inputs['points'] must be a non-empty list of per-frame point tensors")
         return len(points)
 
-    def extract_feat(self, inputs: dict) -> torch.Tensor:
-        """BEV features for the head.
+    def bev_map(self, inputs: dict) -> torch.Tensor:
+        """The encoder and the scatter: points (or voxels) -> the BEV map the backbone takes.
 
         Args:
             inputs: dict(points=[Tensor[N_i, C]]) and, for voxel encoders, voxels=dict(voxels [M, P, C],
                 num_points [M], coors [M, 4] (batch, z, y, x)).
 
         Returns:
-            [B, C_head, H, W].
+            [B, C_bev, H, W].
         """
         batch_size = self._batch_size(inputs)
         if "voxels" in inputs:
             vox = inputs["voxels"]
             feats = self.pts_voxel_encoder(vox["voxels"], vox["num_points"], vox["coors"])
-            x = self.pts_middle_encoder(feats, vox["coors"], batch_size)
-        else:
-            x = self.pts_middle_encoder(self.pts_voxel_encoder(inputs["points"]), batch_size=batch_size)
-        x = self.pts_backbone(x)
-        if self.pts_neck is not None:
-            x = self.pts_neck(x)
-        if isinstance(x, (list, tuple)):
-            x = x[0]
-        if self.pts_bev_proj is not None:
-            x = self.pts_bev_proj(x)
-        return x
+            return self.pts_middle_encoder(feats, vox["coors"], batch_size)
+        return self.pts_middle_encoder(self.pts_voxel_encoder(points=inputs["points"]), batch_size=batch_size)
+
+    def extract_feat(self, inputs: dict) -> torch.Tensor:
+        """BEV features for the head: `bev_map`, then the backbone, the neck and the projection.
+
+        Returns:
+            [B, C_head, H, W].
+        """
+        return dense_features(self.pts_backbone, self.pts_neck, self.pts_bev_proj, self.bev_map(inputs))
+
+    def dense_network(self) -> DenseNetwork:
+        """The convolutional part (backbone, neck, projection, head) as one module over the detector's own parts:
+        BEV map -> the head's maps. With `bev_map` and `decode`, the interface the exporters use."""
+        return DenseNetwork(self.pts_backbone, self.pts_neck, self.pts_bev_proj, self.pts_bbox_head)
+
+    def set_dense_network(self, dense: DenseNetwork) -> None:
+        """Makes `dense`'s parts the detector's (e.g. a rewritten copy of `dense_network()`)."""
+        self.pts_backbone, self.pts_neck, self.pts_bev_proj = dense.backbone, dense.neck, dense.bev_proj
+        self.pts_bbox_head = dense.head
+
+    def decode(self, maps: List[Dict[str, torch.Tensor]]):
+        """The head's maps -> boxes [B, M, 7], scores [B, M], labels [B, M] and keep [B, M] (the candidates that
+        pass the score filter and the circle NMS): `pts_bbox_head.decode_by_feat`."""
+        return self.pts_bbox_head.decode_by_feat(maps)
 
     def forward(self, inputs: dict, data_samples: Optional[list] = None,
                 mode: str = "tensor") -> Union[Dict[str, torch.Tensor], list]:

@@ -5,9 +5,15 @@ mmdet3d's padded voxels [M, P, C] with num_points [M] and coors [M, 4] (batch, z
 `Frames`: packed points, their batch index, each point's position within its frame, the frame sizes and
 the longest frame, so that per-frame work (attention) runs batched over padded frames.
 """
-from typing import List, NamedTuple, Optional, Sequence, Tuple, Union
+from typing import NamedTuple, Optional, Sequence, Tuple
 
 import torch
+
+from rgd3d_plugin.ops.tensor_checks import check_tensor
+
+_PART = "PointGaussianEncoder"
+POINT_DTYPES = (torch.float32, torch.float64, torch.float16, torch.bfloat16)
+INDEX_DTYPES = (torch.int32, torch.int64)
 
 
 class Frames(NamedTuple):
@@ -33,37 +39,20 @@ class Frames(NamedTuple):
     in_order: bool = False
 
 
-def _check_points(points: torch.Tensor, name: str, ndim: int, in_channels: int) -> None:
-    if not isinstance(points, torch.Tensor):
-        raise TypeError(f"{name} must be a Tensor, got {type(points).__name__}")
-    if points.dim() != ndim or points.shape[-1] != in_channels:
-        shape = "[N, C]" if ndim == 2 else "[M, P, C]"
-        raise ValueError(f"{name} must have shape {shape} with C = in_channels = {in_channels}, "
-                         f"got {list(points.shape)}")
-    if points.dtype not in (torch.float32, torch.float64, torch.float16, torch.bfloat16):
-        raise TypeError(f"{name} must be a floating-point tensor, got {points.dtype}")
-
-
-def _check_index(index: torch.Tensor, name: str, length: int, device: torch.device) -> None:
-    if not isinstance(index, torch.Tensor):
-        raise TypeError(f"{name} must be a Tensor, got {type(index).__name__}")
-    if index.shape[0] != length:
-        raise ValueError(f"{name} must have {length} rows, got shape {list(index.shape)}")
-    if index.dtype not in (torch.int32, torch.int64):
-        raise TypeError(f"{name} must be an integer tensor, got {index.dtype}")
-    if index.device != device:
-        raise ValueError(f"{name} is on {index.device} but the points are on {device}")
+def _check_points(points, name: str, shape: tuple, like: Optional[Tuple[str, torch.Tensor]] = None) -> None:
+    """Point features: `shape` ends with C = in_channels; any floating dtype (or `like`'s dtype and device)."""
+    check_tensor(_PART, name, points, shape, None if like else POINT_DTYPES, like, note="(C = in_channels)")
 
 
 def from_list(points: Sequence[torch.Tensor], in_channels: int) -> Frames:
     """Packs a list of per-frame tensors; the frame sizes are host ints, so nothing syncs."""
+    if not isinstance(points, (list, tuple)):
+        raise TypeError(f"{_PART}: points must be a list of per-frame tensors [N_i, C], got {type(points).__name__}")
     if len(points) == 0:
-        raise ValueError("points: the list of frames is empty (batch size 0)")
-    for i, frame in enumerate(points):
-        _check_points(frame, f"points[{i}]", 2, in_channels)
-        if frame.device != points[0].device or frame.dtype != points[0].dtype:
-            raise ValueError(f"points[{i}] is {frame.dtype} on {frame.device}, but points[0] is "
-                             f"{points[0].dtype} on {points[0].device}")
+        raise ValueError(f"{_PART}: points: the list of frames is empty (batch size 0)")
+    _check_points(points[0], "points[0]", ("N", ("C", in_channels)))
+    for i, frame in enumerate(points[1:], 1):
+        _check_points(frame, f"points[{i}]", ("N", ("C", in_channels)), like=("points[0]", points[0]))
     lengths = [frame.shape[0] for frame in points]  # ints, or SymInts under torch.export (no specialisation)
     device = points[0].device
     counts = torch.tensor(lengths, dtype=torch.long, device=device)
@@ -79,14 +68,15 @@ def from_list(points: Sequence[torch.Tensor], in_channels: int) -> Frames:
 def from_packed(points: torch.Tensor, batch_idx: torch.Tensor, batch_size: Optional[int],
                 in_channels: int) -> Frames:
     """Packs points [N, C] with their frame index (any order). Needs one host sync for the frame sizes."""
-    _check_points(points, "points", 2, in_channels)
-    _check_index(batch_idx, "batch_idx", points.shape[0], points.device)
+    _check_points(points, "points", ("N", ("C", in_channels)))
+    check_tensor(_PART, "batch_idx", batch_idx, (("N", points.shape[0]),), INDEX_DTYPES, like=("points", points))
     batch_idx = batch_idx.long()
     n = points.shape[0]
     if n > 0:
         lo, hi = torch.stack(torch.aminmax(batch_idx)).tolist()  # one host sync
         if lo < 0 or (batch_size is not None and hi >= int(batch_size)):
-            raise ValueError(f"batch_idx must lie in [0, batch_size = {batch_size}), got values in [{lo}, {hi}]")
+            raise ValueError(f"{_PART}: batch_idx must lie in [0, batch_size = {batch_size}), got values in "
+                             f"[{lo}, {hi}]")
         batch_size = hi + 1 if batch_size is None else int(batch_size)
     elif batch_size is None:
         batch_size = 1
@@ -103,11 +93,10 @@ def from_packed(points: torch.Tensor, batch_idx: torch.Tensor, batch_size: Optio
 def from_voxels(features: torch.Tensor, num_points: torch.Tensor, coors: torch.Tensor,
                 batch_size: Optional[int], in_channels: int) -> Frames:
     """Recovers the real points from mmdet3d's padded voxels [M, P, C] (the first num_points rows of each)."""
-    _check_points(features, "features", 3, in_channels)
-    _check_index(num_points, "num_points", features.shape[0], features.device)
-    _check_index(coors, "coors", features.shape[0], features.device)
-    if coors.dim() != 2 or coors.shape[1] != 4:
-        raise ValueError(f"coors must have shape [M, 4] (batch, z, y, x), got {list(coors.shape)}")
+    _check_points(features, "features", ("M", "P", ("C", in_channels)))
+    voxels, like = ("M", features.shape[0]), ("features", features)
+    check_tensor(_PART, "num_points", num_points, (voxels,), INDEX_DTYPES, like=like)
+    check_tensor(_PART, "coors", coors, (voxels, 4), INDEX_DTYPES, like=like, note="(batch, z, y, x)")
     valid = torch.arange(features.shape[1], device=features.device) < num_points[:, None]  # [M, P]
     points = features[valid]
     batch_idx = coors[:, 0:1].long().expand(-1, features.shape[1])[valid]
@@ -136,11 +125,3 @@ def in_canonical_order(frames: Frames) -> Tuple[Frames, torch.Tensor]:
     starts = frames.counts.cumsum(0) - frames.counts
     pos = torch.arange(n, device=order.device) - starts[batch_idx]
     return frames._replace(points=points[order], batch_idx=batch_idx, pos=pos, in_order=True), restore
-
-
-def batch_size_from_args(args: tuple, kwargs: dict) -> Optional[int]:
-    """mmdet3d passes (img_feats, batch_input_metas) after the voxels; the metas list gives B with no sync."""
-    metas: Union[List, None] = kwargs.get("batch_input_metas", kwargs.get("img_metas"))
-    if metas is None and len(args) >= 2 and isinstance(args[1], (list, tuple)):
-        metas = args[1]
-    return len(metas) if metas is not None else None

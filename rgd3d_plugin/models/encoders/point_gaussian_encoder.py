@@ -63,24 +63,46 @@ class PointGaussianEncoder(nn.Module):
         """Re-applies the authors' zero offset rows (after any generic initialisation of the detector)."""
         self.attributes.init_weights()
 
-    def forward(self, points: Union[torch.Tensor, Sequence[torch.Tensor]], *args,
-                batch_idx: Optional[torch.Tensor] = None, batch_size: Optional[int] = None, **kwargs) -> Gaussians:
-        """Encodes a batch of frames.
+    def forward(self, features: Optional[torch.Tensor] = None, num_points: Optional[torch.Tensor] = None,
+                coors: Optional[torch.Tensor] = None, img_feats: object = None,
+                batch_input_metas: Optional[Sequence[dict]] = None, *,
+                points: Optional[Sequence[torch.Tensor]] = None) -> Gaussians:
+        """Encodes a batch of frames, given in one of the two call forms (both through the module call, so that
+        forward hooks, e.g. the stage timer's, see either); both lay the frames out and run `encode`.
 
         Call forms:
-            forward([points_0 [N_0, C], ...]): one tensor per frame (no host sync for the layout);
-            forward(points [N, C], batch_idx=[N], batch_size=B): packed points, any frame order;
-            forward(features [M, P, C], num_points [M], coors [M, 4], img_feats, batch_input_metas):
-                mmdet3d's voxel-encoder call, coors in (batch, z, y, x); the first num_points rows of each
-                voxel are the points. B is len(batch_input_metas) when given, else max(batch) + 1.
+            encoder(features [M, P, C], num_points [M], coors [M, 4], img_feats, batch_input_metas): mmdet3d's
+                voxel-encoder call (MVXTwoStageDetector passes all five, VoxelNet and RadarGaussianDet3D with
+                voxels the first three); coors in (batch, z, y, x), the first num_points rows of each voxel are the
+                points, img_feats is ignored. B is len(batch_input_metas) when given, else max(batch) + 1.
+            encoder(points=[points_0 [N_0, C], ...]): one tensor per frame (RadarGaussianDet3D without voxels);
+                laying them out needs no host sync.
 
         Returns:
             Gaussians with N = all points of the batch (means [N, 3], scales [N, 3], rotations [N, 4],
             opacities [N], features [N, D], batch_idx [N], batch_size B).
         """
+        if points is not None:
+            if any(arg is not None for arg in (features, num_points, coors, batch_input_metas)):
+                raise TypeError("PointGaussianEncoder: give either points=[...] (one tensor per frame) or the voxel "
+                                "call (features, num_points, coors, ...), not both")
+            return self.encode(frame_layout.from_list(points, self.in_channels))
+        if features is None or num_points is None or coors is None:
+            raise TypeError("PointGaussianEncoder: the voxel call needs features [M, P, C], num_points [M] and "
+                            "coors [M, 4] (per-frame points go in as encoder(points=[...]))")
+        batch_size = None if batch_input_metas is None else len(batch_input_metas)
+        return self.encode(frame_layout.from_voxels(features, num_points, coors, batch_size, self.in_channels))
+
+    def encode(self, frames: frame_layout.Frames) -> Gaussians:
+        """Encodes frames laid out by `rgd3d_plugin.models.encoders.frames` (`from_list`, `from_voxels`, or
+        `from_packed(points [N, C], batch_idx [N], B, C)` for packed points of frames in any order).
+
+        Returns:
+            Gaussians of the points of `frames`, in their order (see `forward`).
+        """
         # In a fixed order within each frame, so that every Gaussian is the same, bit for bit, whatever order the
         # points come in (the voxel call reorders them); the Gaussians are returned in the input order.
-        frames, restore = frame_layout.in_canonical_order(self._layout(points, args, batch_idx, batch_size, kwargs))
+        frames, restore = frame_layout.in_canonical_order(frames)
         xyz, feats = frames.points[:, :3], frames.points
         aggregated = []
         if self.lfa is not None:
@@ -90,20 +112,3 @@ class PointGaussianEncoder(nn.Module):
         attributes = self.attributes(xyz, feats, aggregated)
         means, scales, rotations, opacities, features = (t[restore] for t in attributes)
         return Gaussians(means, scales, rotations, opacities, features, frames.batch_idx[restore], frames.batch_size)
-
-    def _layout(self, points, args, batch_idx, batch_size, kwargs) -> frame_layout.Frames:
-        if isinstance(points, (list, tuple)):
-            return frame_layout.from_list(points, self.in_channels)
-        if isinstance(points, torch.Tensor) and points.dim() == 3:
-            if len(args) < 2:
-                raise ValueError("the voxel call needs forward(features [M, P, C], num_points [M], coors [M, 4])")
-            if batch_size is None:
-                batch_size = frame_layout.batch_size_from_args(args[2:], kwargs)
-            return frame_layout.from_voxels(points, args[0], args[1], batch_size, self.in_channels)
-        if batch_idx is None and args and isinstance(args[0], torch.Tensor):
-            batch_idx = args[0]
-        if batch_idx is None:
-            if not isinstance(points, torch.Tensor):
-                raise TypeError(f"points must be a list of tensors or a Tensor, got {type(points).__name__}")
-            batch_idx = torch.zeros(points.shape[0], dtype=torch.long, device=points.device)
-        return frame_layout.from_packed(points, batch_idx, batch_size, self.in_channels)

@@ -54,7 +54,8 @@ class CenterHead(BaseModule):
     Module names and state-dict keys are mmdet3d 1.x's (`shared_conv.conv.weight`, `shared_conv.bn.*`,
     `task_heads.0.reg.0.conv.weight`, `task_heads.0.reg.1.weight`, ...), so mmdet3d checkpoints load strictly.
     Nested parts (bbox_coder, separate_head, losses) are built in this plugin's scope: `SeparateHead`,
-    `mmdet.GaussianFocalLoss` or `mmdet3d.CenterPointBBoxCoder` are this plugin's, whatever is installed.
+    `mmdet.GaussianFocalLoss` or `mmdet3d.CenterPointBBoxCoder` are this plugin's, whatever is installed, with
+    a logged note for a scoped name (`rgd3d_plugin/integration/scopes.py`, which says how to turn it off).
 
     Args:
         in_channels: input channels (an int, or a list that is summed).
@@ -122,16 +123,16 @@ class CenterHead(BaseModule):
         self.norm_bbox = norm_bbox
         self.bgl_xy_in_cells = bgl_xy_in_cells
 
-        self.bbox_coder = build_nested(TASK_UTILS, dict(bbox_coder))
+        self.bbox_coder = build_nested(TASK_UTILS, dict(bbox_coder), key="bbox_coder")
         if self.bbox_coder.code_size != box_size(self.with_velocity):
             raise ValueError(f"bbox_coder.code_size = {self.bbox_coder.code_size} needs "
                              f"{'no ' if self.bbox_coder.code_size == BOX_SIZE else 'a '}'{VELOCITY_HEAD}' branch "
                              f"in common_heads (it has {list(common_heads)})")
         self.train_cfg = None if train_cfg is None else check_train_cfg(train_cfg, self.code_size, self.bbox_coder)
         self.test_cfg = None if test_cfg is None else check_test_cfg(test_cfg, len(tasks), self.bbox_coder)
-        self.loss_cls = build_nested(MODELS, dict(loss_cls))
-        self.loss_bbox = build_nested(MODELS, dict(loss_bbox))
-        self.loss_gaussian = build_nested(MODELS, dict(loss_gaussian)) if loss_gaussian else None
+        self.loss_cls = build_nested(MODELS, dict(loss_cls), key="loss_cls")
+        self.loss_bbox = build_nested(MODELS, dict(loss_bbox), key="loss_bbox")
+        self.loss_gaussian = build_nested(MODELS, dict(loss_gaussian), key="loss_gaussian") if loss_gaussian else None
         if self.loss_gaussian is not None and self.loss_gaussian.per_class \
                 and len(self.loss_gaussian.a) != len(self.class_names):
             raise ValueError(f"loss_gaussian.a has {len(self.loss_gaussian.a)} values but the tasks name "
@@ -143,7 +144,7 @@ class CenterHead(BaseModule):
         for ids in self.task_class_ids:
             branch_cfg = dict(common_heads, heatmap=(len(ids), num_heatmap_convs))
             heads.append(build_nested(MODELS, dict(separate_head, in_channels=share_conv_channel,
-                                                   heads=branch_cfg)))
+                                                   heads=branch_cfg), key="separate_head"))
         self.task_heads = ModuleList(heads)  # mmengine's: forwards init_weights to each SeparateHead
 
     def forward(self, x: Union[torch.Tensor, Sequence[torch.Tensor]]) -> List[Dict[str, torch.Tensor]]:

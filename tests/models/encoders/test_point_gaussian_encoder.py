@@ -3,6 +3,7 @@ import pytest
 import torch
 
 from rgd3d_plugin.models.encoders import PointGaussianEncoder
+from rgd3d_plugin.models.encoders import frames as frame_layout
 from rgd3d_plugin.registry import MODELS
 from rgd3d_plugin.structures import Gaussians
 from tests.models.encoder_helpers import (
@@ -46,7 +47,7 @@ def test_authors_configs_run_on_real_frames(dataset, request):
     encoder = MODELS.build(cfg)
     assert encoder.point_cloud_range == cfg["pc_range"] and encoder.output_shape == cfg["output_shape"]
     assert encoder.attributes.linear.in_features == 3 + cfg["in_channels"] + 128  # ref §11: 138 / 139
-    g = encoder(frames)
+    g = encoder(points=frames)
     check_gaussians(g, frames)
     assert torch.equal(g.means, torch.cat(frames)[:, :3])  # max_offset 0: the means are the points
     assert torch.equal(g.opacities, torch.ones_like(g.opacities))
@@ -60,22 +61,46 @@ def test_authors_configs_run_on_real_frames(dataset, request):
 def test_call_forms_agree():
     frames = random_frames([40, 0, 25])
     encoder = small_encoder()
-    by_list = encoder(frames)
+    by_list = encoder(points=frames)
     packed = torch.cat(frames)
     batch = torch.repeat_interleave(torch.arange(3), torch.tensor([40, 0, 25]))
     perm = torch.randperm(65, generator=torch.Generator().manual_seed(1))
-    by_packed = encoder(packed[perm], batch_idx=batch[perm], batch_size=3)
+    by_packed = encoder.encode(frame_layout.from_packed(packed[perm], batch[perm], 3, 7))
     for a, b in zip(by_list[:5], by_packed[:5]):
         torch.testing.assert_close(a[perm], b, rtol=1e-5, atol=1e-5)
     assert torch.equal(by_packed.batch_idx, batch[perm]) and by_packed.batch_size == 3
+
+
+def voxels_of(frames, per_voxel=2):
+    """Each frame's points, in order, as mmdet3d's padded voxels of up to `per_voxel` points (coors (b, 0, 0, j))."""
+    features, num_points, coors = [], [], []
+    for b, frame in enumerate(frames):
+        for j, start in enumerate(range(0, len(frame), per_voxel)):
+            rows = frame[start:start + per_voxel]
+            features.append(torch.cat([rows, rows.new_zeros(per_voxel - len(rows), rows.shape[1])]))
+            num_points.append(len(rows))
+            coors.append([b, 0, 0, j])
+    return torch.stack(features), torch.tensor(num_points, dtype=torch.int32), torch.tensor(coors, dtype=torch.int32)
+
+
+def test_voxel_call_equals_the_points_call_and_takes_b_from_the_metas():
+    frames = random_frames([31, 20, 0], seed=2)  # the last frame is empty: only the metas say B = 3
+    encoder = small_encoder()
+    by_points = encoder(points=frames)
+    voxels = voxels_of(frames)
+    with_metas = encoder(*voxels, None, [dict(sample_idx=i) for i in range(3)])
+    without = encoder(*voxels)  # VoxelNet's call: B = max(batch) + 1
+    for a, b, c in zip(by_points[:6], with_metas[:6], without[:6]):
+        assert torch.equal(a, b) and torch.equal(a, c)
+    assert (by_points.batch_size, with_metas.batch_size, without.batch_size) == (3, 3, 2)
 
 
 def test_point_order_within_a_frame_does_not_matter():
     frames = random_frames([60, 30], seed=3)
     encoder = small_encoder()
     perm = torch.randperm(60, generator=torch.Generator().manual_seed(2))
-    base = encoder(frames)
-    shuffled = encoder([frames[0][perm], frames[1]])
+    base = encoder(points=frames)
+    shuffled = encoder(points=[frames[0][perm], frames[1]])
     for a, b in zip(base[:5], shuffled[:5]):
         torch.testing.assert_close(a[:60][perm], b[:60], rtol=1e-5, atol=1e-5)
     scatter = scatter_for(SMALL_RANGE, (40, 40), 16)
@@ -85,8 +110,8 @@ def test_point_order_within_a_frame_does_not_matter():
 def test_changing_one_frame_leaves_the_others():
     frames = random_frames([30, 20, 10], seed=4)
     encoder = small_encoder()
-    base = encoder(frames)
-    other = encoder([frames[0], random_frames([35], seed=9)[0], frames[2]])
+    base = encoder(points=frames)
+    other = encoder(points=[frames[0], random_frames([35], seed=9)[0], frames[2]])
     torch.testing.assert_close(other.features[:30], base.features[:30], rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(other.features[65:], base.features[50:], rtol=1e-5, atol=1e-6)
 
@@ -95,7 +120,7 @@ def test_changing_one_frame_leaves_the_others():
 def test_gradients_reach_every_parameter(gaussian_cfg):
     encoder = small_encoder(gaussian_cfg=gaussian_cfg)
     frames = random_frames([50, 30], seed=5)
-    bev = scatter_for(SMALL_RANGE, (40, 40), 16)(encoder(frames))
+    bev = scatter_for(SMALL_RANGE, (40, 40), 16)(encoder(points=frames))
     (bev * torch.randn_like(bev)).sum().backward()
     for name, param in encoder.named_parameters():
         assert param.grad is not None and torch.count_nonzero(param.grad) > 0, name
@@ -112,16 +137,16 @@ def test_ablation_variants_by_config(lfa, gfa, width):
     encoder = PointGaussianEncoder(7, 16, lfa_cfg=lfa, gfa_cfg=gfa)
     assert (encoder.lfa is None) == (lfa is None) and (encoder.gfa is None) == (gfa is None)
     assert encoder.attributes.linear.in_features == width
-    check_gaussians(encoder(random_frames([12, 3])), [[0] * 12, [0] * 3])
+    check_gaussians(encoder(points=random_frames([12, 3])), [[0] * 12, [0] * 3])
 
 
 def test_empty_frames_single_point_and_origin():
     encoder = small_encoder()
-    all_empty = encoder([torch.zeros(0, 7), torch.zeros(0, 7)])
+    all_empty = encoder(points=[torch.zeros(0, 7), torch.zeros(0, 7)])
     assert all_empty.means.shape == (0, 3) and all_empty.batch_size == 2
     bev = scatter_for(SMALL_RANGE, (20, 20), 16)(all_empty)
     assert bev.shape == (2, 16, 20, 20) and not bev.any()
-    one = encoder([torch.zeros(0, 7), torch.zeros(1, 7)])  # a single point at the sensor origin
+    one = encoder(points=[torch.zeros(0, 7), torch.zeros(1, 7)])  # a single point at the sensor origin
     check_gaussians(one, [[], [0]])
     assert one.batch_idx.tolist() == [1]
 
@@ -133,26 +158,45 @@ def test_hundred_thousand_points_without_attention():
     pts = torch.cat([torch.rand(100_000, 3, generator=gen) * torch.tensor([50.0, 50.0, 4.0])
                      - torch.tensor([0.0, 25.0, 2.0]), torch.randn(100_000, 4, generator=gen)], 1)
     encoder = PointGaussianEncoder(7, 8, gfa_cfg=None)
-    g = encoder([pts])
+    g = encoder(points=[pts])
     bev = scatter_for(VOD_RANGE, (320, 320), 8)(g)
     bev.sum().backward()
     assert torch.isfinite(bev).all() and encoder.lfa.linear.weight.grad is not None
 
 
+def packed(encoder, points, batch_idx, batch_size=None):
+    return encoder.encode(frame_layout.from_packed(points, batch_idx, batch_size, encoder.in_channels))
+
+
+VOXELS = torch.zeros(4, 3, 7)  # M = 4 voxels of P = 3 rows
+
+
 @pytest.mark.parametrize("call, error, match", [
-    (lambda e: e([torch.zeros(5, 6)]), ValueError, r"points\[0\] must have shape \[N, C\] with C = in_channels = 7"),
-    (lambda e: e([torch.zeros(5, 7, dtype=torch.long)]), TypeError, r"points\[0\] must be a floating-point"),
-    (lambda e: e([torch.zeros(5, 7), torch.zeros(5, 7, device="meta")]), ValueError, r"points\[1\] is"),
-    (lambda e: e([]), ValueError, "the list of frames is empty"),
-    (lambda e: e(torch.zeros(5, 7), batch_idx=torch.zeros(4, dtype=torch.long)), ValueError,
-     "batch_idx must have 5 rows"),
-    (lambda e: e(torch.zeros(5, 7), batch_idx=torch.full((5,), 3), batch_size=2), ValueError,
+    (lambda e: e(points=[torch.zeros(5, 6)]), ValueError,
+     r"points\[0\] must have shape \[N, C\] = \[N, 7\] \(C = in_channels\), got \[5, 6\]"),
+    (lambda e: e(points=[torch.zeros(5, 7, dtype=torch.long)]), TypeError,
+     r"points\[0\] must be float32, float64, float16 or bfloat16, got torch.int64"),
+    (lambda e: e(points=[torch.zeros(5, 7), torch.zeros(5, 7, device="meta")]), ValueError,
+     r"points\[1\] is on meta but points\[0\] is on cpu"),
+    (lambda e: e(points=[torch.zeros(5, 7), torch.zeros(5, 7, dtype=torch.float64)]), TypeError,
+     r"points\[1\] must be float32, the dtype of points\[0\], got torch.float64"),
+    (lambda e: e(points=[]), ValueError, "the list of frames is empty"),
+    (lambda e: e(points="points"), TypeError, "points must be a list of per-frame tensors"),
+    (lambda e: e([torch.zeros(5, 7)]), TypeError, r"the voxel call needs .*go in as encoder\(points=\[\.\.\.\]\)"),
+    (lambda e: e(VOXELS, points=[torch.zeros(5, 7)]), TypeError, "not both"),
+    (lambda e: packed(e, torch.zeros(5, 7), torch.zeros(4, dtype=torch.long)), ValueError,
+     r"batch_idx must have shape \[N\] = \[5\], got \[4\]"),
+    (lambda e: packed(e, torch.zeros(5, 7), torch.zeros(5, 1, dtype=torch.long)), ValueError,
+     r"batch_idx must have shape \[N\] = \[5\], got \[5, 1\]"),
+    (lambda e: packed(e, torch.zeros(5, 7), torch.full((5,), 3), 2), ValueError,
      r"batch_idx must lie in \[0, batch_size = 2\)"),
-    (lambda e: e(torch.zeros(5, 7), batch_idx=torch.zeros(5)), TypeError, "batch_idx must be an integer tensor"),
-    (lambda e: e(torch.zeros(4, 3, 7), torch.ones(4, dtype=torch.int32)), ValueError, "the voxel call needs"),
-    (lambda e: e(torch.zeros(4, 3, 7), torch.ones(4, dtype=torch.int32), torch.zeros(4, 3, dtype=torch.int32)),
-     ValueError, r"coors must have shape \[M, 4\]"),
-    (lambda e: e("points"), TypeError, "points must be a list of tensors or a Tensor"),
+    (lambda e: packed(e, torch.zeros(5, 7), torch.zeros(5)), TypeError,
+     "batch_idx must be int32 or int64, got torch.float32"),
+    (lambda e: e(VOXELS, torch.ones(4, dtype=torch.int32)), TypeError, "the voxel call needs features"),
+    (lambda e: e(VOXELS, torch.ones(3, dtype=torch.int32), torch.zeros(4, 4, dtype=torch.int32)), ValueError,
+     r"num_points must have shape \[M\] = \[4\], got \[3\]"),
+    (lambda e: e(VOXELS, torch.ones(4, dtype=torch.int32), torch.zeros(4, 3, dtype=torch.int32)), ValueError,
+     r"coors must have shape \[M, 4\] = \[4, 4\] \(batch, z, y, x\), got \[4, 3\]"),
 ])
 def test_bad_input_names_the_argument(call, error, match):
     with pytest.raises(error, match=match):
@@ -171,6 +215,6 @@ def test_bad_config():
 def test_cpu_forward_is_bitwise_deterministic():
     encoder = small_encoder()
     frames = random_frames([80, 40], seed=8)
-    first, second = encoder(frames), encoder(frames)
+    first, second = encoder(points=frames), encoder(points=frames)
     for a, b in zip(first[:5], second[:5]):
         assert torch.equal(a, b)

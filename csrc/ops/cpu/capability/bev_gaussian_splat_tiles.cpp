@@ -2,9 +2,8 @@
 // RGD3D_CPU_CAPABILITY naming the namespace: cpu_default with the baseline flags, and on x86-64 cpu_avx2 with
 // -mavx2 -mfma (8-wide channel loops). Both with -fno-trapping-math: FP exceptions are never inspected here, and
 // without trapping maths the compiler if-converts the clamps of the per-row alpha loop and vectorises it (same
-// values). bev_gaussian_splat_kernel.cpp picks one variant at run time (cpu_capability.h).
-#include <ATen/Parallel.h>
-
+// values). Part of the torch-free core: ../core/bev_gaussian_splat_core.cpp picks one variant at run time
+// (../core/cpu_capability.h), and the adapters pass in their parallel-for.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -18,10 +17,10 @@
 #endif
 
 #include "ops/bev_gaussian_splat_math.h"
-#include "ops/cpu/bev_gaussian_splat_tiles.h"
+#include "ops/cpu/core/bev_gaussian_splat_tiles.h"
 
 #if !defined(RGD3D_CPU_CAPABILITY)
-#error "compile this file through setup.py, which defines RGD3D_CPU_CAPABILITY (cpu_default or cpu_avx2)"
+#error "compile this file through setup.py or csrc/openvino/CMakeLists.txt, which define RGD3D_CPU_CAPABILITY"
 #endif
 
 namespace rgd3d_plugin {
@@ -260,10 +259,11 @@ inline int64_t composite_step(const Splat2D<T>& s, int64_t px0, int py, int64_t 
 // times the features give the output (composite_row), so the channel work is a small dense product.
 template <typename T>
 void forward_kernel(const Binning<T>& bin, const T* features, int64_t channels, int64_t batch_size, int64_t height,
-                    int64_t width, T alpha_min, T alpha_max, T t_min, T* out, T* final_t, int32_t* n_contrib) {
+                    int64_t width, T alpha_min, T alpha_max, T t_min, T* out, T* final_t, int32_t* n_contrib,
+                    const core::ParallelFor& parallel_for) {
   // In parallel over tile rows, so that each run of empty tiles is zero-filled in one go.
   const int64_t num_bands = batch_size * (bin.tiles_per_item / bin.tiles_x);
-  at::parallel_for(0, num_bands, 1, [&](int64_t lo, int64_t hi) {
+  parallel_for(0, num_bands, 1, [&](int64_t lo, int64_t hi) {
     std::vector<T> weights;              // [E, 16] the tile's weight rows
     std::vector<int32_t> entry_gauss;    // [E] their Gaussians
     std::vector<int32_t> row_entries[kTileSize];  // per tile row, its weight rows in compositing order
@@ -334,13 +334,13 @@ template <typename T>
 void backward_kernel(const Binning<T>& bin, const T* grad_out, const T* cov2d, const T* features,
                      const T* final_t, const int32_t* n_contrib, int64_t n, int64_t channels, int64_t batch_size,
                      int64_t height, int64_t width, T alpha_min, T alpha_max, T* grad_means2d, T* grad_cov2d,
-                     T* grad_opacities, T* grad_features) {
+                     T* grad_opacities, T* grad_features, const core::ParallelFor& parallel_for) {
   constexpr int kGeo = 6;  // du, dv, dconic (3), dopacity
   const int64_t instances = bin.gauss_begin[n];
   std::vector<T> slot_feat(instances * channels, T(0));
   std::vector<T> slot_geo(instances * kGeo, T(0));
   const int64_t num_tiles = batch_size * bin.tiles_per_item;
-  at::parallel_for(0, num_tiles, 1, [&](int64_t lo, int64_t hi) {
+  parallel_for(0, num_tiles, 1, [&](int64_t lo, int64_t hi) {
     std::vector<T> grad_tile(kTilePixels * channels);
     T trans[kTilePixels];  // after the last contributor, rebuilt back to front by T / (1 - alpha)
     T after[kTilePixels];  // sum over the later contributors of (f . dL/dout) alpha T
@@ -398,7 +398,7 @@ void backward_kernel(const Binning<T>& bin, const T* grad_out, const T* cov2d, c
       }
     }
   });
-  at::parallel_for(0, n, 256, [&](int64_t lo, int64_t hi) {
+  parallel_for(0, n, 256, [&](int64_t lo, int64_t hi) {
     for (int64_t g = lo; g < hi; ++g) {
       T geo[kGeo] = {T(0), T(0), T(0), T(0), T(0), T(0)};
       T* gf = grad_features + g * channels;

@@ -1,5 +1,6 @@
 // Which CPU instruction-set variant of the per-capability kernels (csrc/ops/cpu/capability/, compiled once per
-// capability by setup.py) runs. setup.py defines RGD3D_HAVE_CPU_AVX2 when it compiled the AVX2 variant.
+// capability by setup.py and csrc/openvino/CMakeLists.txt) runs. Both define RGD3D_HAVE_CPU_AVX2 when they
+// compiled the AVX2 variant. Torch-free.
 #pragma once
 
 #include <string>
@@ -16,7 +17,7 @@ std::string compiled_cpu_capabilities();
 
 // The variant in use: the best compiled one that this CPU supports, capped by the environment variable
 // RGD3D_CPU_CAPABILITY ("default" or "avx2") when it is set. Read on every call, so a test can switch it.
-// Raises a ValueError for any other value of the variable.
+// Throws core::ValueError for any other value of the variable.
 CpuCapability cpu_capability();
 
 }  // namespace rgd3d_plugin

@@ -1,12 +1,14 @@
-// What the CPU splat's two halves share: the tile binning that bev_gaussian_splat_kernel.cpp builds, and the
-// per-tile forward and backward of capability/bev_gaussian_splat_tiles.cpp, which setup.py compiles once per CPU
-// capability (baseline, and -mavx2 -mfma on x86-64) into namespaces cpu_default and cpu_avx2.
+// What the CPU splat core's two halves share: the tile binning that bev_gaussian_splat_core.cpp builds, and the
+// per-tile forward and backward of ../capability/bev_gaussian_splat_tiles.cpp, which setup.py (and the OpenVINO
+// build, csrc/openvino/CMakeLists.txt) compiles once per CPU capability (baseline, and -mavx2 -mfma on x86-64)
+// into namespaces cpu_default and cpu_avx2. Torch-free, internal to the core.
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
 #include "ops/bev_gaussian_splat_math.h"
+#include "ops/cpu/core/parallel.h"
 
 namespace rgd3d_plugin {
 
@@ -28,14 +30,15 @@ struct Binning {
 template <typename T>
 using ForwardTiles = void (*)(const Binning<T>& bin, const T* features, int64_t channels, int64_t batch_size,
                               int64_t height, int64_t width, T alpha_min, T alpha_max, T t_min, T* out, T* final_t,
-                              int32_t* n_contrib);
+                              int32_t* n_contrib, const core::ParallelFor& parallel_for);
 
 // grad_means2d [N, 2], grad_cov2d [N, 3], grad_opacities [N], grad_features [N, C] from grad_out [B, C, H, W].
 template <typename T>
 using BackwardTiles = void (*)(const Binning<T>& bin, const T* grad_out, const T* cov2d, const T* features,
                                const T* final_t, const int32_t* n_contrib, int64_t n, int64_t channels,
                                int64_t batch_size, int64_t height, int64_t width, T alpha_min, T alpha_max,
-                               T* grad_means2d, T* grad_cov2d, T* grad_opacities, T* grad_features);
+                               T* grad_means2d, T* grad_cov2d, T* grad_opacities, T* grad_features,
+                               const core::ParallelFor& parallel_for);
 
 template <typename T>
 struct TileKernels {

@@ -1,10 +1,10 @@
 // Run-time choice of the CPU kernels' instruction-set variant (cpu_capability.h).
-#include "ops/cpu/cpu_capability.h"
-
-#include <c10/util/Exception.h>
+#include "ops/cpu/core/cpu_capability.h"
 
 #include <cstdlib>
 #include <cstring>
+
+#include "ops/cpu/core/errors.h"
 
 namespace rgd3d_plugin {
 
@@ -23,8 +23,8 @@ std::string compiled_cpu_capabilities() {
 CpuCapability cpu_capability() {
   const char* cap = std::getenv("RGD3D_CPU_CAPABILITY");
   const bool capped = cap != nullptr && cap[0] != '\0';
-  TORCH_CHECK_VALUE(!capped || std::strcmp(cap, "default") == 0 || std::strcmp(cap, "avx2") == 0,
-                    "the environment variable RGD3D_CPU_CAPABILITY must be 'default' or 'avx2', got '", cap, "'");
+  core::check(!capped || std::strcmp(cap, "default") == 0 || std::strcmp(cap, "avx2") == 0,
+              "the environment variable RGD3D_CPU_CAPABILITY must be 'default' or 'avx2', got '", cap, "'");
 #if defined(RGD3D_HAVE_CPU_AVX2)
   // __builtin_cpu_supports also checks that the OS saves the AVX registers. Evaluated once.
   static const bool cpu_has_avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
