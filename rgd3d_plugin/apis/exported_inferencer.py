@@ -10,12 +10,12 @@ import numpy as np
 import torch
 from mmengine.utils import ProgressBar
 
-from rgd3d_plugin.datasets.kitti_io import read_calib
 from rgd3d_plugin.deploy import load
 from rgd3d_plugin.structures.points import camera_fov_mask
 from rgd3d_plugin.visualization import save_bev
 
 from .inferencer import expand_inputs, frame_ids
+from .pipeline import frame_calibration
 from .point_files import dataset_fact, points_from_array, read_point_file
 from .results import arrays_record, write_json, write_kitti_arrays
 
@@ -69,16 +69,6 @@ class ExportedInferencer:
         self._is_torch = not hasattr(self.runner, "manifest")
         self._device = device
 
-    def _frame_calib(self, frame: str) -> Optional[Dict[str, np.ndarray]]:
-        if self.calib is None:
-            return None
-        path = os.fspath(self.calib)
-        if os.path.isdir(path):
-            path = os.path.join(path, f"{frame}.txt")
-            if not os.path.isfile(path):
-                raise FileNotFoundError(f"no calibration for frame {frame}: {path} does not exist")
-        return read_calib(path)
-
     def _detect(self, points: np.ndarray):
         if not self._is_torch:
             return self.runner(points)
@@ -109,7 +99,7 @@ class ExportedInferencer:
             source = os.fspath(item) if is_path else f"points of frame {frame}"
             points = read_point_file(source, self.runner.point_dim, self.names, self.pcd_fields) if is_path \
                 else points_from_array(item, self.runner.point_dim, self.names, source)
-            calib = self._frame_calib(frame)
+            calib = frame_calibration(self.calib, frame)
             if calib is not None:
                 points = points[camera_fov_mask(points, calib, self.image_shape)]
             boxes, scores, labels = self._detect(points)

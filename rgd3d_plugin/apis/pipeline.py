@@ -44,6 +44,19 @@ def load_points_cfg(cfg: Config) -> dict:
     return {k: v for k, v in first.items() if k != "type"}
 
 
+def frame_calibration(calib: Calib, frame_id: str) -> Optional[Dict[str, np.ndarray]]:
+    """The calibration of one frame: `calib` itself (None or a dict), the file it names, or `<frame_id>.txt` in
+    the folder it names."""
+    if calib is None or isinstance(calib, dict):
+        return calib
+    path = os.fspath(calib)
+    if os.path.isdir(path):
+        path = os.path.join(path, f"{frame_id}.txt")
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"no calibration for frame {frame_id}: {path} does not exist")
+    return read_calib(path)
+
+
 class FramePipeline:
     """One frame (path or array) -> the packed `dict(inputs=dict(points), data_samples)` of the test pipeline.
 
@@ -83,14 +96,7 @@ class FramePipeline:
         return points_from_array(frame, self.load_dim, self.names, where)
 
     def frame_calib(self, frame_id: str) -> Optional[Dict[str, np.ndarray]]:
-        if self.calib is None or isinstance(self.calib, dict):
-            return self.calib
-        path = os.fspath(self.calib)
-        if os.path.isdir(path):
-            path = os.path.join(path, f"{frame_id}.txt")
-            if not os.path.isfile(path):
-                raise FileNotFoundError(f"no calibration for frame {frame_id}: {path} does not exist")
-        return read_calib(path)
+        return frame_calibration(self.calib, frame_id)
 
     @property
     def transforms(self) -> List:

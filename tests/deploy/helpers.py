@@ -89,3 +89,14 @@ def eager(model, points):
 
     inst = inference_detector(model, points)[0].pred_instances_3d
     return inst.bboxes_3d, inst.scores_3d, inst.labels_3d
+
+
+def parse_detect_output(stdout: str):
+    """(boxes [K, 7], scores [K], labels [K]) of the C++ examples' output: `points N boxes K`, then one
+    `box <label> <class> <score> <x> <y> <z_bottom> <dx> <dy> <dz> <yaw>` line per box."""
+    lines = stdout.splitlines()
+    count = int(lines[0].split()[3])
+    rows = [line.split() for line in lines[1:]]
+    assert len(rows) == count and all(r[0] == "box" for r in rows)
+    boxes = np.array([[float(v) for v in r[4:11]] for r in rows], np.float32).reshape(-1, 7)
+    return boxes, np.array([float(r[3]) for r in rows], np.float32), np.array([int(r[1]) for r in rows])

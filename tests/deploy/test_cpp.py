@@ -5,13 +5,20 @@ import importlib.util
 import shutil
 import subprocess
 
-import numpy as np
 import pytest
 import torch
 
 from rgd3d_plugin.deploy import load
 from tests import REPO_ROOT
-from tests.deploy.helpers import DEMO_CONFIG, assert_parity, eager, raw_frame, real_frames, synthetic_frames
+from tests.deploy.helpers import (
+    DEMO_CONFIG,
+    assert_parity,
+    eager,
+    parse_detect_output,
+    raw_frame,
+    real_frames,
+    synthetic_frames,
+)
 from tests.no_skip import machine_has
 
 pytestmark = [pytest.mark.slow,
@@ -37,12 +44,7 @@ def run_detect(detect, package, frame):
     proc = subprocess.run([str(binary), op_library, str(package), str(frame)], capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    lines = proc.stdout.splitlines()
-    count = int(lines[0].split()[3])
-    rows = [line.split() for line in lines[1:]]
-    assert len(rows) == count and all(r[0] == "box" for r in rows)
-    boxes = np.array([[float(v) for v in r[4:11]] for r in rows], np.float32).reshape(-1, 7)
-    return boxes, np.array([float(r[3]) for r in rows], np.float32), np.array([int(r[1]) for r in rows])
+    return parse_detect_output(proc.stdout)
 
 
 def _check(detect, package, model, frames):

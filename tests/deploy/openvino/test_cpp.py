@@ -5,12 +5,11 @@ import os
 import shutil
 import subprocess
 
-import numpy as np
 import pytest
 
 from rgd3d_plugin.deploy import load
 from tests import REPO_ROOT
-from tests.deploy.helpers import assert_parity, raw_frame, real_frames, synthetic_frames
+from tests.deploy.helpers import assert_parity, parse_detect_output, raw_frame, real_frames, synthetic_frames
 from tests.no_skip import machine_has
 
 pytestmark = [pytest.mark.slow,
@@ -38,12 +37,7 @@ def run_detect(detect, folder, frame):
     """(boxes [K, 7], scores [K], labels [K]) parsed from the example's output."""
     proc = subprocess.run([str(detect), str(folder), str(frame)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    lines = proc.stdout.splitlines()
-    count = int(lines[0].split()[3])
-    rows = [line.split() for line in lines[1:]]
-    assert len(rows) == count and all(r[0] == "box" for r in rows)
-    boxes = np.array([[float(v) for v in r[4:11]] for r in rows], np.float32).reshape(-1, 7)
-    return boxes, np.array([float(r[3]) for r in rows], np.float32), np.array([int(r[1]) for r in rows])
+    return parse_detect_output(proc.stdout)
 
 
 def test_the_cpp_example_equals_the_python_loader(detect, openvino_fp32, vod_example, demo_dir):
