@@ -38,7 +38,11 @@ def _extensions():
     if want_cuda and torch.version.cuda is None:
         raise RuntimeError("FORCE_CUDA=1 but the installed torch is a CPU build; install a CUDA build of torch first.")
     extra = {"cxx": ["-O3", "-fopenmp"]}
-    define_macros = [("RGD3D_HAVE_CPU_AVX2", None)] if "avx2" in _CPU_CAPABILITIES else []
+    # As ATen's own kernels: each file includes the operator headers it uses (ATen/ops/*.h), which compiles in a
+    # fraction of <ATen/ATen.h>'s time; an <ATen/ATen.h> include is then a compile error.
+    define_macros = [("TORCH_ASSERT_ONLY_METHOD_OPERATORS", None)]
+    if "avx2" in _CPU_CAPABILITIES:
+        define_macros.append(("RGD3D_HAVE_CPU_AVX2", None))
     sources = cpu_sources
     ext_cls = CppExtension
     if want_cuda:

@@ -1,12 +1,16 @@
 """Shared test fixtures (real sample frames, the quick demo, the VoD devkit), the skip policy of the whole
-suite (no_skip.py: RGD3D_NO_SKIP=1 forbids skips) and its split across xdist workers (parallel.py)."""
+suite (no_skip.py: RGD3D_NO_SKIP=1 forbids skips), its split across xdist workers (parallel.py) and the seeding of
+every test."""
 import fcntl
 import os
 import pathlib
+import random
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+import torch
 
 from rgd3d_plugin.runtime.shared_data import SHARED_DATA_ENV, shared_data_dir
 from rgd3d_plugin.testing.vod_devkit import (
@@ -26,6 +30,26 @@ from tests.parallel import pytest_collection_modifyitems  # noqa: F401 (pytest h
 
 SHARED_DATA = shared_data_dir(REPO_ROOT)
 DEMO_DIR_ENV = "RGD3D_DEMO_DIR"
+TEST_SEED = 0
+
+
+def _seed_everything() -> None:
+    torch.manual_seed(TEST_SEED)
+    np.random.seed(TEST_SEED)
+    random.seed(TEST_SEED)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _seeded_module_state():
+    """A test file's module-scoped fixtures start from the same global random state, whatever file ran before."""
+    _seed_everything()
+
+
+@pytest.fixture(autouse=True)
+def _seeded_test_state():
+    """Every test starts from the same global random state (torch, numpy, random), whatever ran before it on its
+    xdist worker: a randomly initialised model is then the same in every run and every split of the suite."""
+    _seed_everything()
 
 
 @pytest.fixture(scope="session")

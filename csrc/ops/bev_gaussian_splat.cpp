@@ -6,6 +6,9 @@
 
 #include <torch/library.h>
 
+#include <utility>
+#include <vector>
+
 #include "ops/cpu/core/bev_gaussian_splat_core.h"
 #include "ops/torch_core_bridge.h"
 

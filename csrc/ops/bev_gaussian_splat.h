@@ -2,7 +2,7 @@
 // Defined in bev_gaussian_splat.cpp.
 #pragma once
 
-#include <ATen/ATen.h>
+#include <ATen/core/Tensor.h>
 
 namespace rgd3d_plugin {
 

@@ -2,7 +2,7 @@
 // circle_nms.cpp.
 #pragma once
 
-#include <ATen/ATen.h>
+#include <ATen/core/Tensor.h>
 
 #include "ops/circle_nms_math.h"
 

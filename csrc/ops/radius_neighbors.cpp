@@ -4,7 +4,10 @@
 // rgd3d_plugin/ops/radius_neighbors.py.
 #include "ops/radius_neighbors.h"
 
+#include <ATen/ops/cat.h>
 #include <torch/library.h>
+
+#include <tuple>
 
 #include "ops/cpu/core/radius_neighbors_core.h"
 #include "ops/torch_core_bridge.h"
@@ -50,11 +53,12 @@ Prepared prepare(const at::Tensor& xyz, const at::Tensor& batch_idx, double radi
   const double cell = radius * core::kCellSlack;
   const int64_t dims[3] = {prep.grid.nx, prep.grid.ny, prep.grid.nz};
 
-  const at::Tensor cells = at::floor((xyz64 - lo) / cell).to(at::kLong);  // [N, 3] (x, y, z)
-  prep.keys = ((batch * dims[2] + cells.select(1, 2)) * dims[1] + cells.select(1, 1)) * dims[0] +
-              cells.select(1, 0);
-  prep.keys = prep.keys.contiguous();
-  auto sorted = at::sort(prep.keys, /*stable=*/true, /*dim=*/0, /*descending=*/false);
+  const at::Tensor cells = xyz64.sub(lo).div(cell).floor().to(at::kLong);  // [N, 3] (x, y, z)
+  // ((b * nz + z) * ny + y) * nx + x
+  prep.keys = batch.mul(dims[2]).add(cells.select(1, 2)).mul(dims[1]).add(cells.select(1, 1)).mul(dims[0])
+                  .add(cells.select(1, 0))
+                  .contiguous();
+  auto sorted = prep.keys.sort(/*stable=*/true, /*dim=*/0, /*descending=*/false);
   prep.sorted_keys = std::get<0>(sorted).contiguous();
   prep.order = std::get<1>(sorted).contiguous();
   return prep;

@@ -4,7 +4,7 @@
 // torch-free core (cpu/core/radius_neighbors_core.h). Defined in radius_neighbors.cpp.
 #pragma once
 
-#include <ATen/ATen.h>
+#include <ATen/core/Tensor.h>
 
 #include "ops/radius_neighbors_math.h"
 

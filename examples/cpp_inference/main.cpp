@@ -18,7 +18,9 @@
 #include <unordered_map>
 #include <vector>
 
-#include <ATen/ATen.h>
+// The tensor class and the one operator used, not <ATen/ATen.h> (every operator): a fraction of its compile time.
+#include <ATen/core/Tensor.h>
+#include <ATen/ops/empty.h>
 #include <torch/csrc/inductor/aoti_package/model_package_loader.h>
 
 namespace {

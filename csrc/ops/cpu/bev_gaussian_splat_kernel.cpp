@@ -1,7 +1,8 @@
 // CPU kernels of the BEV Gaussian splat: the torch adapter of the torch-free core (core/bev_gaussian_splat_core.h,
 // which bins, composites and differentiates): checks, output tensors, contiguous inputs, at::parallel_for.
-#include <ATen/ATen.h>
 #include <ATen/Dispatch.h>
+#include <ATen/core/Tensor.h>
+#include <ATen/ops/empty.h>
 #include <torch/library.h>
 
 #include <tuple>

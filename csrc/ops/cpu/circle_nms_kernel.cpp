@@ -1,6 +1,7 @@
 // CPU backend of `circle_nms`: the torch adapter of the torch-free core (core/circle_nms_core.h).
-#include <ATen/ATen.h>
 #include <ATen/Dispatch.h>
+#include <ATen/core/Tensor.h>
+#include <ATen/ops/empty.h>
 #include <torch/library.h>
 
 #include "ops/circle_nms.h"

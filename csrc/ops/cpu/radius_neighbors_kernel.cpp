@@ -1,7 +1,8 @@
 // CPU backend of `radius_neighbors`: the torch adapter of the torch-free core (core/radius_neighbors_core.h):
 // the plan counts the pairs, which sizes the outputs, then fills them.
-#include <ATen/ATen.h>
 #include <ATen/Dispatch.h>
+#include <ATen/core/Tensor.h>
+#include <ATen/ops/empty.h>
 #include <torch/library.h>
 
 #include <tuple>

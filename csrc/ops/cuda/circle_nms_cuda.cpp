@@ -1,6 +1,9 @@
 // Thin torch binding of the CUDA `circle_nms`: checks, buffers, and the kernel of circle_nms_kernel.cu on the
 // current stream.
-#include <ATen/ATen.h>
+#include <ATen/Dispatch.h>
+#include <ATen/core/Tensor.h>
+#include <ATen/ops/empty.h>
+#include <ATen/ops/zeros.h>
 #include <c10/cuda/CUDAGuard.h>
 #include <c10/cuda/CUDAStream.h>
 #include <torch/library.h>

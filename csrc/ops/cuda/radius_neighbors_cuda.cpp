@@ -1,7 +1,9 @@
 // Thin torch binding of the CUDA `radius_neighbors`: set-up and cell sort through ATen (on the device), the
 // two kernels of radius_neighbors_kernel.cu on the current stream, then one sort of (center, neighbor) keys
 // so that the output order is the same as the CPU backend's.
-#include <ATen/ATen.h>
+#include <ATen/Dispatch.h>
+#include <ATen/core/Tensor.h>
+#include <ATen/ops/empty.h>
 #include <c10/cuda/CUDAStream.h>
 #include <c10/cuda/CUDAGuard.h>
 #include <torch/library.h>
@@ -47,8 +49,8 @@ std::tuple<at::Tensor, at::Tensor> radius_neighbors_cuda(const at::Tensor& xyz, 
                  "fill");
   });
   // Each centre's slice is filled in cell order; one sort of the unique keys center * N + neighbor orders them.
-  const at::Tensor pair_keys = std::get<0>(at::sort(center * n + neighbor));
-  return {at::floor_divide(pair_keys, n), at::remainder(pair_keys, n)};
+  const at::Tensor pair_keys = std::get<0>(center.mul(n).add(neighbor).sort());
+  return {pair_keys.floor_divide(n), pair_keys.remainder(n)};
 }
 
 }  // namespace

@@ -51,7 +51,8 @@ def test_authors_configs_run_on_real_frames(dataset, request):
     check_gaussians(g, frames)
     assert torch.equal(g.means, torch.cat(frames)[:, :3])  # max_offset 0: the means are the points
     assert torch.equal(g.opacities, torch.ones_like(g.opacities))
-    assert ((g.scales > 0) & (g.scales < 1)).all()
+    # σ(·)·max_scale with max_scale 1: in float32 the sigmoid reaches 0 and 1 exactly at large logits.
+    assert ((g.scales >= 0) & (g.scales <= cfg["gaussian_cfg"]["max_scale"])).all()
     torch.testing.assert_close(g.rotations.norm(dim=1), torch.ones(len(g.means)))
     bev = scatter_for(cfg["pc_range"], cfg["output_shape"])(g, batch_size=len(frames))
     assert bev.shape == (len(frames), 64, *cfg["output_shape"]) and torch.isfinite(bev).all()
