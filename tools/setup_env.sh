@@ -22,7 +22,12 @@ fi
 source "$VENV/bin/activate"
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
   echo "[setup] installing dependencies"
-  python -m pip install -q --disable-pip-version-check "${REQS[@]}"
+  # The bytecode on all cores, where pip would compile it on one. It must be there: where PYTHONDONTWRITEBYTECODE
+  # is set, Python never writes it, and every process would compile torch's modules again. As pip does, a file
+  # that is not valid Python (a template) is left out, hence `|| true`.
+  python -m pip install -q --disable-pip-version-check --no-compile "${REQS[@]}"
+  python -m compileall -q -j 0 "$(python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
+    > /dev/null || true
   printf '%s' "$WANT" > "$STAMP"
 fi
 cd "$REPO_ROOT"
@@ -39,3 +44,6 @@ python setup.py -q build_ext --inplace > "$REPO_ROOT/.build.log" 2>&1 || { cat "
 python -c "import rgd3d_plugin.ops as o; print('[setup] compiled backends:', o.build_info())"
 echo "[setup] building the OpenVINO extension ops"
 bash tools/build_openvino_ops.sh > "$REPO_ROOT/.build_openvino.log" 2>&1 || { cat "$REPO_ROOT/.build_openvino.log"; exit 1; }
+# The package's own bytecode (an editable install: pip compiled none of it), for the same reason; a module changed
+# later is compiled again where it is imported, and here on the next run.
+python -m compileall -q -j 0 rgd3d_plugin rgd3d_plugin_startup.py > /dev/null

@@ -1,9 +1,10 @@
-"""The full demo reaches its target with a quarter of its training budget while another job holds a CPU core.
+"""The full demo reaches its target with an eighth of its training budget while another job holds a CPU core.
 
 The competing job is a busy loop in its own session (like another user's job: `nice` does not reach
 across sessions). The demo runs under the project's own thread policy, so the test clears the OpenMP
-variables it may have inherited. About 4 minutes on 2 cores. A quarter of the budget (the test once ran with half)
-asks more of the planner and of the model, in half the time.
+variables it may have inherited. About 3 minutes on 2 cores. An eighth of the budget (75 s; the test ran with half,
+then a quarter) asks more of the planner and of the model, in less time: the same assertions, on a smaller
+training budget (Car 3D AP 77.7 with it on 25 Dec 2026, against the target of 50).
 """
 import json
 import os
@@ -22,8 +23,8 @@ pytestmark = [pytest.mark.slow, pytest.mark.alone]  # its busy loop must be the 
 demo = load_script(REPO_ROOT / "tools" / "demo.py", "demo_tool")
 
 
-def test_demo_reaches_the_target_with_a_quarter_of_the_budget_on_a_busy_machine(tmp_path):
-    budget = demo.MODES["full"]["train_budget_s"] / 4
+def test_demo_reaches_the_target_with_an_eighth_of_the_budget_on_a_busy_machine(tmp_path):
+    budget = demo.MODES["full"]["train_budget_s"] / 8
     env = {k: v for k, v in os.environ.items()
            if k not in ("OMP_NUM_THREADS", "OMP_WAIT_POLICY", "GOMP_SPINCOUNT", THREADS_ENV)}
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"], start_new_session=True)
