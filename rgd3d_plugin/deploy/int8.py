@@ -27,23 +27,19 @@ import numpy as np
 import torch
 from torch import nn
 
-from .openvino.runner import import_openvino
+from .openvino.ops_library import SPLAT_OP
+from .openvino.runner import import_deploy_package, import_openvino
 
 KEEP_FLOAT_FRACTION = 0.1
 MAX_FLOAT_CONVOLUTIONS = 3
 SENSITIVITY_FRAMES = 8  # the first calibration frames, for the sensitivity run
 SENSITIVITY_CANDIDATES = 8  # the convolutions measured end to end (a compile each)
 CONV_TYPES = ("Convolution", "GroupConvolution", "ConvolutionBackpropData", "GroupConvolutionBackpropData")
-SPLAT_TYPE = "BevGaussianSplat"
 
 
 def import_nncf():
     """The `nncf` module (its per-node INFO log silenced), or an ImportError that says how to install it."""
-    try:
-        import nncf
-    except ImportError as err:
-        raise ImportError(f"int8 needs the `nncf` package, which is not installed ({err}); install it with: "
-                          f"pip install 'rgd3d_plugin[openvino]'") from None
+    nncf = import_deploy_package("nncf", "int8")
     nncf.set_log_level(logging.WARNING)
     return nncf
 
@@ -213,9 +209,9 @@ def dense_region(model) -> Set[str]:
     """The names of the whole detector's nodes between the splat and the last convolutions: the dense network
     (the splat's descendants that are ancestors of a convolution)."""
     ops = model.get_ordered_ops()
-    splats = [op for op in ops if op.get_type_name() == SPLAT_TYPE]
+    splats = [op for op in ops if op.get_type_name() == SPLAT_OP]
     if len(splats) != 1:
-        raise ValueError(f"the detector model has {len(splats)} {SPLAT_TYPE} nodes, expected one")
+        raise ValueError(f"the detector model has {len(splats)} {SPLAT_OP} nodes, expected one")
     after = {splats[0].get_friendly_name()}
     for op in ops:  # topological order: a node follows the splat if one of its inputs does
         if any(port.get_source_output().get_node().get_friendly_name() in after for port in op.inputs()):

@@ -19,14 +19,11 @@ from .export import example_points, export_program
 from .graph import DetectorGraph
 from .int8 import bev_maps, dense_model, quantize_detector
 from .openvino.manifest import DENSE_MODEL, DETECTOR_MODEL, FORMAT_VERSION, PREPROCESS_MODEL, write_manifest
-from .openvino.ops_library import ops_library_path
+from .openvino.ops_library import EXTENSION_OPS, ops_library_path
 from .openvino.runner import import_openvino
 from .preprocess import PointPreprocess
 
 OPENVINO_PRECISIONS = ("fp32", "bf16", "int8")
-
-
-EXTENSION_OPS = ("BevGaussianSplat", "RadiusNeighbors", "CircleNms")
 
 
 def _boolean_outputs_through_u8(model) -> None:

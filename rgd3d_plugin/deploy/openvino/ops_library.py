@@ -3,6 +3,9 @@
 import os
 
 LIBRARY_NAME = "librgd3d_openvino_ops.so"
+# The type names of the library's ops (csrc/openvino/*_op.h), as they appear in a converted model.
+SPLAT_OP = "BevGaussianSplat"
+EXTENSION_OPS = (SPLAT_OP, "RadiusNeighbors", "CircleNms")
 BUILD_COMMAND = "bash tools/build_openvino_ops.sh"
 
 

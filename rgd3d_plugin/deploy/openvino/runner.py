@@ -1,4 +1,5 @@
 """Running an exported OpenVINO folder with numpy and the `openvino` runtime only: no torch, no mmengine."""
+import importlib
 import os
 from typing import Dict, List, Optional, Tuple
 
@@ -9,14 +10,18 @@ from .manifest import DETECTOR_MODEL, PREPROCESS_MODEL, read_manifest
 INSTALL_HINT = "pip install 'rgd3d_plugin[openvino]' (or `pip install -e '.[openvino]'` in a clone)"
 
 
+def import_deploy_package(name: str, needed_by: str):
+    """The module `name` of the `openvino` extra, or an ImportError naming what needs it and how to install it."""
+    try:
+        return importlib.import_module(name)
+    except ImportError as err:
+        raise ImportError(f"{needed_by} needs the `{name}` package, which is not installed ({err}); "
+                          f"install it with: {INSTALL_HINT}") from None
+
+
 def import_openvino():
     """The `openvino` module, or an ImportError that says how to install it."""
-    try:
-        import openvino
-    except ImportError as err:
-        raise ImportError(f"the OpenVINO backend needs the `openvino` package, which is not installed ({err}); "
-                          f"install it with: {INSTALL_HINT}") from None
-    return openvino
+    return import_deploy_package("openvino", "the OpenVINO backend")
 
 
 def _cpu_has_bf16(core) -> bool:
